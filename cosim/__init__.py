@@ -8,13 +8,11 @@ from .errors import (
     ExocosimError,
     FMUError,
     FMUFileError,
-    RateError,
     ScenarioError,
     UnitError,
-    WiringError,
 )
 
 __all__ = [
-    "Block", "BlockParams", "Port", "ExocosimError", "ScenarioError", "WiringError",
-    "UnitError", "RateError", "BlockError", "FMUError", "FMUFileError", "BuildError",
+    "Block", "BlockParams", "Port", "ExocosimError", "ScenarioError",
+    "UnitError", "BlockError", "FMUError", "FMUFileError", "BuildError",
 ]

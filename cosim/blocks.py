@@ -153,8 +153,5 @@ class BlockComponent:
             raise BlockError(f"block '{self.name}' ({type(self.block).__name__}) failed at "
                              f"t = {t:.6g} s: {type(exc).__name__}: {exc}") from exc
 
-    def terminate(self) -> None:
-        pass
-
     def close(self) -> None:
         pass

@@ -201,13 +201,15 @@ def _has_tabulate() -> bool:
 def _build_fmus(args: argparse.Namespace) -> int:
     from fmus import registry
 
-    names = args.names or registry.names()
-    for name in names:
-        if name not in registry.names():
-            raise ExocosimError(f"no built-in FMU '{name}'; built-ins: "
-                                f"{', '.join(registry.names())}")
-        for version in registry.get(name).fmi_versions:
-            print(registry.builtin_path(name, version, rebuild=args.rebuild))
+    unknown = [n for n in args.names if n not in registry.names()]
+    if unknown:
+        raise ExocosimError(f"no built-in FMU '{unknown[0]}'; built-ins: "
+                            f"{', '.join(registry.names())}")
+    paths = ([registry.builtin_path(n, v, rebuild=args.rebuild) for n in args.names
+              for v in registry.get(n).fmi_versions] if args.names
+             else registry.build_all(rebuild=args.rebuild))
+    for path in paths:
+        print(path)
     if args.clean:
         for path in registry.clean_stale():
             print(f"removed stale {path}")

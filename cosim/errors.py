@@ -44,16 +44,9 @@ class ScenarioError(ExocosimError, ValueError):
         super().__init__(f"{head} in scenario:\n" + "\n".join(p.render() for p in self.problems))
 
 
-class WiringError(ExocosimError, ValueError):
-    """A connection between two ports cannot be made (names, sizes, causality)."""
-
-
-class UnitError(WiringError):
-    """Two connected ports carry units with no known conversion between them."""
-
-
-class RateError(ExocosimError, ValueError):
-    """A period is not an integer multiple of the base step, or an event is off the tick grid."""
+class UnitError(ExocosimError, ValueError):
+    """Two connected ports carry units with no known conversion between them, or a quantity
+    has an unknown unit."""
 
 
 class FMUFileError(ExocosimError, ValueError):
@@ -79,10 +72,6 @@ class FMUError(ExocosimError, RuntimeError):
         at = "" if time is None else f" at t = {time:.6g} s"
         more = f": {detail}" if detail else ""
         super().__init__(f"component '{component}': {function} returned {name}{at}{more}")
-
-    @property
-    def status_name(self) -> str:
-        return self.STATUS_NAMES.get(self.status, str(self.status))
 
 
 class BuildError(ExocosimError, RuntimeError):

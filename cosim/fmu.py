@@ -523,13 +523,6 @@ class FMUComponent:
         (Convenient outside the tick loop; the loop calls a :meth:`stepper` closure.)"""
         self.stepper()(t, dt)
 
-    def reset(self) -> None:
-        """FMI Reset: back to the instantiated state; start values must be set again."""
-        self._call("fmi3Reset" if self.fmi3 else "fmi2Reset", self._fmu.component)
-        self._initialized = False
-        if not self.fmi3:
-            self._call("fmi2SetupExperiment", self._fmu.component, 0, 0.0, 0.0, 0, 0.0)
-
     def terminate(self) -> None:
         if self._initialized:
             self._initialized = False

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from .blocks import BlockComponent
-from .errors import BlockError, ExocosimError, FMUError
+from .errors import ExocosimError
 from .fmu import FMUComponent
 from .plan import Plan
 
@@ -220,9 +220,7 @@ class Master:
             k = n
         except KeyboardInterrupt:
             error, kind = f"interrupted by the user at t = {k * h:.6g} s", "interrupted"
-        except (FMUError, BlockError) as exc:
-            error, kind = str(exc), type(exc).__name__
-        except ExocosimError as exc:
+        except ExocosimError as exc:  # FMUError, BlockError, an event's value refused
             error, kind = str(exc), type(exc).__name__
         wall = time.perf_counter() - t_start
         if bar is not None:

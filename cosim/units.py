@@ -44,10 +44,6 @@ _UNITS: dict[str, tuple[str, float]] = {
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S.*?)?\s*$")
 
 
-def known(unit: str | None) -> bool:
-    return unit is None or unit in _UNITS
-
-
 def factor(src: str | None, dst: str | None, where: str = "") -> float:
     """Multiplier that turns a value in ``src`` into ``dst``.
 

@@ -188,10 +188,6 @@ class OnlineLSSVR:
         """Slot the next sample goes to: the next free one, else the oldest one's."""
         return self.n_added % self.W
 
-    def set_target(self, slot: int, y: np.ndarray) -> None:
-        """Step (1): ``y`` of the sample in ``slot`` (a column of ``Y_k``, Eq. (37))."""
-        self.Y[slot] = y
-
     # -- Eq. (41)-(48) -----------------------------------------------------------------------
     def add(self, kz: np.ndarray, z1: np.ndarray, t: int) -> int:
         """Add the sample with kernel column ``kz`` (time label ``t``); return its slot.
