@@ -1,15 +1,10 @@
-"""Helpers shared by the controller blocks: loading a known model from a ``"module:Class"``
-path, checked gain matrices, and loading the numba kernels of the fast steps.
-
-Nothing here is executed from strings: a model path is imported with
-:func:`importlib.import_module` and the class is looked up with :func:`getattr`.
-"""
+"""Helpers shared by the controller blocks: loading a known model from a class path (the
+syntax of :mod:`cosim.classpath`, as a scenario's ``block:``), checked gain matrices, and
+loading the numba kernels of the fast steps."""
 
 from __future__ import annotations
 
-import importlib
 import logging
-import re
 from collections.abc import Mapping
 from types import ModuleType
 from typing import Any
@@ -18,11 +13,11 @@ import numpy as np
 
 from cosim import kernels
 from cosim.block import matrix
+from cosim.classpath import ClassPathError, resolve_class, split
 from cosim.errors import ExocosimError
 from plant.model import RigidBodyModel
 
 log = logging.getLogger(__name__)
-_PATH = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 
 
 class ControllerConfigError(ExocosimError, ValueError):
@@ -30,9 +25,9 @@ class ControllerConfigError(ExocosimError, ValueError):
 
 
 def check_model_path(value: str) -> str:
-    """Validate the spelling ``"package.module:ClassName"`` (no import yet)."""
-    if not _PATH.match(value):
-        raise ValueError(f"expected an import path 'package.module:ClassName', found {value!r}")
+    """Validate the spelling of a model's class path (see :mod:`cosim.classpath`; no
+    import yet)."""
+    split(value)
     return value
 
 
@@ -40,26 +35,17 @@ def load_model(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | No
                where: str) -> RigidBodyModel:
     """Instantiate the known model.
 
-    ``spec`` is an import path ``"module:Class"``, a class, or an already built model object
-    (then ``params`` must be empty). The result must implement
+    ``spec`` is a class path (``plant.wrist_model.WristModel`` or ``module:Class``, the syntax
+    of a scenario's ``block:``, :mod:`cosim.classpath`), a class, or an already built model
+    object (then ``params`` must be empty). The result must implement
     :class:`plant.model.RigidBodyModel`.
     """
     params = dict(params or {})
     if isinstance(spec, str):
-        module_name, _, class_name = check_model_path(spec).partition(":")
         try:
-            module = importlib.import_module(module_name)
-        except ImportError as exc:
-            raise ControllerConfigError(
-                f"{where}: parameter 'model' = {spec!r}: cannot import module "
-                f"'{module_name}' ({exc})") from exc
-        try:
-            cls = getattr(module, class_name)
-        except AttributeError:
-            names = sorted(n for n in vars(module) if not n.startswith("_"))
-            raise ControllerConfigError(
-                f"{where}: parameter 'model' = {spec!r}: module '{module_name}' has no "
-                f"'{class_name}'; it defines: {', '.join(names)}") from None
+            cls = resolve_class(spec)
+        except ClassPathError as exc:
+            raise ControllerConfigError(f"{where}: parameter 'model': {exc}") from None
     else:
         cls = spec
     if isinstance(cls, type):

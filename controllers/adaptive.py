@@ -130,8 +130,8 @@ class AdaptiveController(Block):
 
     class Params(BlockParams):
         n_q: int = 2
-        #: the known model: "module:Class", a class, or a RigidBodyModel instance
-        model: Any = "plant.wrist_model:WristModel"
+        #: the known model: a class path (cosim.classpath), a class, or a RigidBodyModel
+        model: Any = "plant.wrist_model.WristModel"
         model_params: dict[str, Any] = {}
         K1: Gain = 4.0                 # Eq. (49b)
         R_inv: Gain = 0.0625           # Eq. (49b): R^-1 = 0.0625 I, so R = 16 I

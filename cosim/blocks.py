@@ -8,70 +8,23 @@ and an output buffer ``y`` that can be rebound to the master's signal vector, an
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .block import Block
+from .classpath import ClassPathError, resolve_class
 from .errors import BlockError, ScenarioError
 from .fmu import Variable
 
-#: packages whose classes a scenario may name with a plain dotted path
-PROJECT_PACKAGES = ("controllers", "planners", "plant", "cosim", "fmus")
-
 
 def resolve_block_class(spec: str, base_dir: Path | None = None) -> type[Block]:
-    """``controllers.adaptive.AdaptiveController`` (this project) or ``module:Class`` /
-    ``path/to/file.py:Class`` (a module the user names explicitly). Nothing else is imported.
-    """
-    if ":" in spec:
-        module_name, _, cls_name = spec.rpartition(":")
-        if module_name.endswith(".py"):
-            path = Path(module_name)
-            if not path.is_absolute() and base_dir is not None:
-                path = base_dir / path
-            if not path.exists():
-                raise ScenarioError(f"block module file '{path}' not found")
-            mod_key = f"exocosim_user_{abs(hash(str(path.resolve())))}"
-            s = importlib.util.spec_from_file_location(mod_key, path)
-            module = importlib.util.module_from_spec(s)
-            sys.modules[mod_key] = module
-            s.loader.exec_module(module)
-        else:
-            module = _import(module_name, spec)
-    else:
-        module_name, _, cls_name = spec.rpartition(".")
-        if not module_name or module_name.split(".")[0] not in PROJECT_PACKAGES:
-            raise ScenarioError(
-                f"block '{spec}': a dotted path must point into this project's packages "
-                f"({', '.join(PROJECT_PACKAGES)}); for your own module write 'module:Class' "
-                "or 'file.py:Class'")
-        module = _import(module_name, spec)
-    cls = getattr(module, cls_name, None)
-    if cls is None:
-        import difflib
-
-        names = [n for n, v in vars(module).items() if isinstance(v, type)
-                 and issubclass(v, Block) and v is not Block]
-        close = difflib.get_close_matches(cls_name, names, n=3)
-        hint = f"; did you mean {', '.join(close)}?" if close else \
-            f"; blocks there: {', '.join(names) or 'none'}"
-        raise ScenarioError(f"module '{module.__name__}' has no class '{cls_name}'{hint}")
-    if not (isinstance(cls, type) and issubclass(cls, Block)):
-        raise ScenarioError(f"'{spec}' is not a subclass of cosim.block.Block")
-    return cls
-
-
-def _import(module_name: str, spec: str):  # noqa: ANN202 - returns a module
+    """The block class of a scenario's ``block:`` (syntax: :mod:`cosim.classpath`)."""
     try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        raise ScenarioError(f"block '{spec}': cannot import module '{module_name}' "
-                            f"({exc})") from None
+        return resolve_class(spec, base=Block, base_dir=base_dir)
+    except ClassPathError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 class BlockComponent:

@@ -136,12 +136,13 @@ def test_estimated_M2_uses_the_adapted_model(oracle):
 
 def test_controllers_import_only_the_block_contract():
     """controllers/ may import cosim.block, cosim.errors, cosim.kernels (``from cosim import
-    kernels``) and plant.model, nothing else of the project (DESIGN: blocks do not import the
-    master)."""
+    kernels``), cosim.classpath and plant.model, nothing else of the project (DESIGN: blocks
+    do not import the master)."""
     import ast
     from pathlib import Path
     root = Path(__file__).resolve().parents[2] / "controllers"
-    allowed = {"cosim", "cosim.block", "cosim.errors", "cosim.kernels", "plant.model"}
+    allowed = {"cosim", "cosim.block", "cosim.errors", "cosim.kernels", "cosim.classpath",
+               "plant.model"}
     for path in ("adaptive.py", "bmflc.py", "ekf.py", "_common.py"):
         tree = ast.parse((root / path).read_text())
         for node in ast.walk(tree):
@@ -351,8 +352,8 @@ def test_bad_parameters_raise_clear_errors(oracle, params, match):
 
 @pytest.mark.parametrize("model, match", [
     ("no_such_package.models:Arm", "cannot import module 'no_such_package.models'"),
-    ("controllers.bmflc:NoSuchModel", "has no 'NoSuchModel'; it defines: .*BMFLC"),
-    ("controllers.bmflc:BMFLC", "does not implement plant.model.RigidBodyModel; missing: n_q"),
+    ("controllers.bmflc:NoSuchModel", "has no class 'NoSuchModel'; classes there: .*BMFLC"),
+    ("controllers.bmflc.BMFLC", "does not implement plant.model.RigidBodyModel; missing: n_q"),
 ])
 def test_bad_model_path_raises_clear_errors(model, match):
     with pytest.raises(ControllerConfigError, match=match):
@@ -361,8 +362,10 @@ def test_bad_model_path_raises_clear_errors(model, match):
 
 def test_bad_spelling_and_unknown_parameter_are_validation_errors(oracle):
     from pydantic import ValidationError
-    with pytest.raises(ValidationError, match="expected an import path"):
+    with pytest.raises(ValidationError, match="is not a class path"):
         AdaptiveController({"model": "os.system('x')"})
+    with pytest.raises(ValidationError, match="for your own module write 'os.path:join'"):
+        AdaptiveController({"model": "os.path.join"})
     with pytest.raises(ValidationError, match="K_1"):
         AdaptiveController({"model": oracle.path, "K_1": 4.0})
     with pytest.raises(ValidationError, match="Gamma_bmflc_inv"):
@@ -389,7 +392,7 @@ def test_runtime_parameter_changes(oracle):
 
 
 def test_default_model_is_the_wrist_model_path():
-    assert AdaptiveController.Params().model == "plant.wrist_model:WristModel"
+    assert AdaptiveController.Params().model == "plant.wrist_model.WristModel"
 
 
 def test_bad_runtime_inputs_raise_located_errors(oracle):
