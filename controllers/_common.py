@@ -69,6 +69,26 @@ def load_model(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | No
     return model
 
 
+def model_sizes(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | None,
+                where: str) -> tuple[int, int, int]:
+    """``(n_q, n_u, n_p)`` of the known model without building it when its class declares
+    them as class attributes (as plant.wrist_model.WristModel does); otherwise the model is
+    built once with ``params`` to read them."""
+    if not isinstance(spec, (str, type)):
+        cls = type(spec)
+        sizes = [getattr(spec, k, None) for k in ("n_q", "n_u", "n_p")]
+    else:
+        try:
+            cls = resolve_class(spec) if isinstance(spec, str) else spec
+        except ClassPathError as exc:
+            raise ControllerConfigError(f"{where}: parameter 'model': {exc}") from None
+        sizes = [getattr(cls, k, None) for k in ("n_q", "n_u", "n_p")]
+    if all(isinstance(v, int) for v in sizes):
+        return sizes[0], sizes[1], sizes[2]
+    model = load_model(spec, params, where)
+    return int(model.n_q), int(model.n_u), int(model.n_p)
+
+
 def gain_matrix(value: Any, n: int, name: str, *, allow_zero: bool = False,
                 where: str = "") -> np.ndarray:
     """An n-by-n symmetric positive definite (or semidefinite if ``allow_zero``) matrix from a

@@ -97,9 +97,9 @@ import logging
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import field_validator
+from pydantic import field_validator, model_validator
 
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Input, Output, tunable
 from cosim.errors import BlockError
 from plant.model import RigidBodyModel
 
@@ -108,6 +108,7 @@ from ._common import (
     check_model_path,
     gain_matrix,
     load_model,
+    model_sizes,
     resolve_backend,
     solve_small,
     vector,
@@ -117,11 +118,6 @@ from .bmflc import FourierBasis, band_frequencies
 log = logging.getLogger(__name__)
 
 Gain = float | list[float] | list[list[float]]
-
-#: parameters that fix sizes or ports; they cannot change during a run
-_STRUCTURAL = ("n_q", "model", "model_params", "bmflc_band_hz", "bmflc_step_hz",
-               "bmflc_input", "M2")
-
 
 class AdaptiveController(Block):
     """Adaptive controller u2 of paper A, Eq. (11)-(13), mapped to actuator torques by J_ue."""
@@ -133,31 +129,35 @@ class AdaptiveController(Block):
         #: the known model: a class path (cosim.classpath), a class, or a RigidBodyModel
         model: Any = "plant.wrist_model.WristModel"
         model_params: dict[str, Any] = {}
-        K1: Gain = 4.0                 # Eq. (49b)
-        R_inv: Gain = 0.0625           # Eq. (49b): R^-1 = 0.0625 I, so R = 16 I
+        # tunable: gains, adaptation switches and limits (events may change them); fixed:
+        # n_q, model, model_params, M2, the BMFLC band, step and input, backend
+        K1: Gain = tunable(4.0)                # Eq. (49b)
+        R_inv: Gain = tunable(0.0625)          # Eq. (49b): R^-1 = 0.0625 I, so R = 16 I
         #: the feedback gain R of u_b = -R xi given directly (then R_inv is not used)
-        R: Gain | None = None
-        Gamma_inv: Gain = 1.0          # Eq. (49b): Gamma^-1 = I (n_p x n_p); 0 = no adaptation
+        R: Gain | None = tunable(None)
+        #: Eq. (49b): Gamma^-1 = I (n_p x n_p); 0 = no adaptation
+        Gamma_inv: Gain = tunable(1.0)
         #: "nominal": Gamma^-1 acts on parameters relative to the known ones, i.e. the matrix
         #: given is scaled by diag(p_known^2) (a zero known value counts as 1e-4 for this)
-        Gamma_scaling: Literal["none", "nominal"] = "none"
+        Gamma_scaling: Literal["none", "nominal"] = tunable("none")
         #: the share of the known dynamics this controller takes on: M0, C0, h0 (and J_p) are
         #: scaled by it. Eq. (16a-b) split the wrist between the wearer and the exoskeleton;
         #: when both u1 and u2 are model-based (Fig. 3) their shares must add up to 1, or
         #: the passive stiffness is cancelled twice and the loop turns unstable.
-        share: float = 1.0
+        share: float = tunable(1.0)
         #: names (model.parameter_names()) of the parameters to adapt; None = all
-        adapt_parameters: list[str] | None = None
-        adapt: bool = True
+        adapt_parameters: list[str] | None = tunable(None)
+        adapt: bool = tunable(True)
         #: initial estimate: "zero" (p_tilde_hat = 0, i.e. p_hat = p_known) or the full p_hat(0)
-        p0: Literal["zero"] | list[float] = "zero"
+        #: (tunable: it takes effect at the next reset)
+        p0: Literal["zero"] | list[float] = tunable("zero")
         M2: Literal["known", "estimated"] = "known"
-        z_delta_form: Literal["derived", "printed"] = "derived"
-        tau_max_nm: float | list[float] | None = None
-        bmflc: bool = False
+        z_delta_form: Literal["derived", "printed"] = tunable("derived")
+        tau_max_nm: float | list[float] | None = tunable(None)
+        bmflc: bool = tunable(False)
         bmflc_band_hz: tuple[float, float] = (3.0, 6.0)
         bmflc_step_hz: float = 0.1
-        Gamma_bmflc_inv: float = 0.5
+        Gamma_bmflc_inv: float = tunable(0.5)
         bmflc_input: Literal["filtered", "raw"] = "filtered"
         #: "auto": the numba step where it applies (see the module docstring), else numpy;
         #: "numpy": always the reference step; "numba": the numba step or an error
@@ -189,83 +189,91 @@ class AdaptiveController(Block):
                 raise ValueError(f"must be >= 0, found {v}")
             return v
 
+        @model_validator(mode="after")
+        def _sizes_and_gains(self) -> AdaptiveController.Params:
+            """The model's sizes and every gain's shape and definiteness (no model is built
+            when its class declares n_q, n_u, n_p), so that validate finds them."""
+            where = "AdaptiveController"
+            n_q, n_u, n_p = model_sizes(self.model, self.model_params, where)
+            if n_q != self.n_q:
+                raise ControllerConfigError(f"{where}: parameter n_q = {self.n_q} but the model "
+                                            f"has n_q = {n_q}")
+            _gains(self, n_q, n_u, n_p, where)
+            lo, hi = self.bmflc_band_hz
+            band_frequencies(lo, hi, self.bmflc_step_hz)
+            return self
+
+    @classmethod
+    def ports(cls, p: Params) -> list:
+        n, (_, nu, npar) = p.n_q, model_sizes(p.model, p.model_params, cls.__name__)
+        raw = [Input("q_raw", n, "rad", description="q with tremor, for the BMFLC error"),
+               Input("qd_raw", n, "rad/s", description="qd with tremor, for the BMFLC error")]
+        return [Input("q", n, "rad", description="measured/filtered q_bar"),
+                Input("qd", n, "rad/s", description="rate of q_bar"),
+                Input("r", n, "rad", description="reference r2"),
+                Input("rd", n, "rad/s", description="r2_dot"),
+                Input("rdd", n, "rad/s2", description="r2_ddot = gamma"),
+                *(raw if p.bmflc_input == "raw" else []),
+                Output("tau", nu, "N.m", description="actuator torques u_e"),
+                Output("u2", n, "N.m", description="generalized u2, Eq. (11a)"),
+                Output("xi", n, "rad/s", description="Eq. (12b)"),
+                Output("eps", n, "rad", description="q - r"),
+                Output("z_delta", n, "rad/s2", description="Eq. (25)"),
+                Output("delta", n, "rad/s2", description="Eq. (24), one sample late"),
+                Output("p_hat", npar, None,
+                       description="p_known + p_tilde_hat used in this step"),
+                Output("u_bmflc", n, "N.m", description="BMFLC part of u2")]
+
+    @classmethod
+    def check(cls, p: Params, period_s: float) -> None:
+        hi = p.bmflc_band_hz[1]
+        if hi >= 0.5 / period_s:
+            raise ControllerConfigError(
+                f"{cls.__name__}: bmflc_band_hz upper edge {hi} Hz is at or above the "
+                f"Nyquist frequency {0.5 / period_s:g} Hz of period {period_s} s")
+
     # -- setup -------------------------------------------------------------------------------
     def setup(self) -> None:
         p = self.p
         where = type(self).__name__
         self.model: RigidBodyModel = load_model(p.model, p.model_params, where)
         m = self.model
-        if m.n_q != p.n_q:
-            raise ControllerConfigError(
-                f"{where}: parameter n_q = {p.n_q} but model {type(m).__name__} has "
-                f"n_q = {m.n_q}")
         self.n_q, self.n_u, self.n_p = int(m.n_q), int(m.n_u), int(m.n_p)
+        declared = (p.n_q, self.outputs["tau"].size, self.outputs["p_hat"].size)
+        if (self.n_q, self.n_u, self.n_p) != declared:
+            raise ControllerConfigError(
+                f"{where}: model {type(m).__name__} has (n_q, n_u, n_p) = "
+                f"{(self.n_q, self.n_u, self.n_p)}, its class declares {declared}")
         self.p_known = np.asarray(m.parameters(), dtype=float).reshape(-1)
         if self.p_known.shape != (self.n_p,):
             raise ControllerConfigError(
                 f"{where}: model.parameters() has shape {self.p_known.shape}, expected "
                 f"({self.n_p},) from model.n_p")
         self._build_gains()
-        self._build_bmflc()
-        n, nu, npar = self.n_q, self.n_u, self.n_p
-        self.q = self.declare_input("q", n, "rad", description="measured/filtered q_bar")
-        self.qd = self.declare_input("qd", n, "rad/s", description="rate of q_bar")
-        self.r = self.declare_input("r", n, "rad", description="reference r2")
-        self.rd = self.declare_input("rd", n, "rad/s", description="r2_dot")
-        self.rdd = self.declare_input("rdd", n, "rad/s2", description="r2_ddot = gamma")
+        self.basis = FourierBasis(band_frequencies(*p.bmflc_band_hz, p.bmflc_step_hz))
+        ins, outs = self.inputs, self.outputs
+        self.q, self.qd, self.r, self.rd, self.rdd = (ins[k] for k in ("q", "qd", "r", "rd",
+                                                                       "rdd"))
         if p.bmflc_input == "raw":
-            self.q_raw = self.declare_input("q_raw", n, "rad",
-                                            description="q with tremor, for the BMFLC error")
-            self.qd_raw = self.declare_input("qd_raw", n, "rad/s",
-                                             description="qd with tremor, for the BMFLC error")
-        self.tau = self.declare_output("tau", nu, "N.m", description="actuator torques u_e")
-        self.u2 = self.declare_output("u2", n, "N.m", description="generalized u2, Eq. (11a)")
-        self.xi_out = self.declare_output("xi", n, "rad/s", description="Eq. (12b)")
-        self.eps_out = self.declare_output("eps", n, "rad", description="q - r")
-        self.zd_out = self.declare_output("z_delta", n, "rad/s2", description="Eq. (25)")
-        self.delta_out = self.declare_output("delta", n, "rad/s2",
-                                             description="Eq. (24), one sample late")
-        self.p_hat_out = self.declare_output("p_hat", npar, None,
-                                             description="p_known + p_tilde_hat used "
-                                             "in this step")
-        self.u_bmflc_out = self.declare_output("u_bmflc", n, "N.m",
-                                               description="BMFLC part of u2")
-        self._structural = {k: getattr(p, k) for k in _STRUCTURAL}
-        self._last = dict(p)
+            self.q_raw, self.qd_raw = ins["q_raw"], ins["qd_raw"]
+        self.tau, self.u2, self.xi_out, self.eps_out = (outs[k] for k in ("tau", "u2", "xi",
+                                                                          "eps"))
+        self.zd_out, self.delta_out = outs["z_delta"], outs["delta"]
+        self.p_hat_out, self.u_bmflc_out = outs["p_hat"], outs["u_bmflc"]
         self._select_backend()
         self.reset()
 
     def _build_gains(self) -> None:
         p, where = self.p, type(self).__name__
-        n = self.n_q
-        self.K1 = gain_matrix(p.K1, n, "K1", where=where)
-        if p.R is None:
-            self.R = np.linalg.inv(gain_matrix(p.R_inv, n, "R_inv", where=where))
-        elif "R_inv" in p.model_fields_set:
-            raise ControllerConfigError(
-                f"{where}: give either R (the gain of u_b = -R xi) or R_inv, not both; "
-                f"found R = {p.R!r} and R_inv = {p.R_inv!r}")
-        else:
-            self.R = gain_matrix(p.R, n, "R", where=where)
-        self.Gamma_inv = gain_matrix(p.Gamma_inv, self.n_p, "Gamma_inv", allow_zero=True,
-                                     where=where)
+        self.K1, self.R, self.Gamma_inv, p0, self.tau_max = _gains(p, self.n_q, self.n_u,
+                                                                   self.n_p, where)
         if p.Gamma_scaling == "nominal":
             scale = np.where(self.p_known != 0.0, np.abs(self.p_known), 1e-4)
             self.Gamma_inv = scale[:, None] * self.Gamma_inv * scale[None, :]
         if p.adapt_parameters is not None:
             self.Gamma_inv = self.Gamma_inv * self._adapt_mask(p.adapt_parameters, where)
-        if p.p0 == "zero":
-            self.p0 = np.zeros(self.n_p)
-        else:
-            self.p0 = vector(p.p0, self.n_p, "p0", where) - self.p_known
-            # p0 as a list is the full initial estimate p_hat(0); stored as p_tilde_hat(0)
-        if p.tau_max_nm is None:
-            self.tau_max = None
-        else:
-            self.tau_max = vector(p.tau_max_nm, self.n_u, "tau_max_nm", where)
-            if np.any(self.tau_max <= 0.0):
-                raise ControllerConfigError(
-                    f"{where}: tau_max_nm must be > 0, found {p.tau_max_nm}")
+        # p0 as a list is the full initial estimate p_hat(0); stored as p_tilde_hat(0)
+        self.p0 = np.zeros(self.n_p) if p0 is None else p0 - self.p_known
         self._gamma_nonzero = bool(np.any(self.Gamma_inv != 0.0))
         self._k1, self._r, self._gamma = _compact(self.K1), _compact(self.R), _compact(
             self.Gamma_inv)
@@ -288,16 +296,6 @@ class AdaptiveController(Block):
         sel = np.array([n in names for n in known], dtype=float)
         return np.outer(sel, sel)
 
-    def _build_bmflc(self) -> None:
-        p = self.p
-        lo, hi = p.bmflc_band_hz
-        freqs = band_frequencies(lo, hi, p.bmflc_step_hz)
-        if hi >= 0.5 * self.c_s:
-            raise ControllerConfigError(
-                f"{type(self).__name__}: bmflc_band_hz upper edge {hi} Hz is at or above the "
-                f"Nyquist frequency {0.5 * self.c_s:g} Hz of period {self.T} s")
-        self.basis = FourierBasis(freqs)
-
     def reset(self) -> None:
         super().reset()
         self.p_tilde = self.p0.copy()
@@ -313,22 +311,10 @@ class AdaptiveController(Block):
         self.p_hat_out.v[:] = self.p_known + self.p_tilde
         self._build_fast()
 
-    def parameter_changed(self, name: str) -> None:
-        if name in _STRUCTURAL:
-            setattr(self.p, name, self._structural[name])
-            raise ControllerConfigError(
-                f"{type(self).__name__}: parameter '{name}' fixes sizes or ports and cannot "
-                "change during a run")
-        try:
-            self._build_gains()
-            if name == "backend":
-                self._select_backend()
-        except ControllerConfigError:
-            setattr(self.p, name, self._last[name])   # keep the block consistent
-            self._build_gains()
-            self._select_backend()
-            raise
-        self._last[name] = getattr(self.p, name)
+    def retune(self) -> None:
+        """Gains and the compiled step's arrays from the tunable parameters (an event changed
+        one; the Params validators have checked the value)."""
+        self._build_gains()
         self._build_fast()
 
     # -- the numba step ----------------------------------------------------------------------
@@ -546,6 +532,31 @@ class AdaptiveController(Block):
         return dM, dC
 
 
+def _gains(p: AdaptiveController.Params, n_q: int, n_u: int, n_p: int, where: str
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None,
+                      np.ndarray | None]:
+    """K1, R, Gamma^-1 (before scaling and selection), p_hat(0) (None: "zero") and the torque
+    limit (None: no limit) from the parameters, each checked (Eq. (11b), (12), (49b))."""
+    K1 = gain_matrix(p.K1, n_q, "K1", where=where)
+    if p.R is None:
+        R = np.linalg.inv(gain_matrix(p.R_inv, n_q, "R_inv", where=where))
+    elif "R_inv" in p.model_fields_set:
+        raise ControllerConfigError(
+            f"{where}: give either R (the gain of u_b = -R xi) or R_inv, not both; "
+            f"found R = {p.R!r} and R_inv = {p.R_inv!r}")
+    else:
+        R = gain_matrix(p.R, n_q, "R", where=where)
+    Gamma_inv = gain_matrix(p.Gamma_inv, n_p, "Gamma_inv", allow_zero=True, where=where)
+    p0 = None if p.p0 == "zero" else vector(p.p0, n_p, "p0", where)
+    tau_max = None
+    if p.tau_max_nm is not None:
+        tau_max = vector(p.tau_max_nm, n_u, "tau_max_nm", where)
+        if np.any(tau_max <= 0.0):
+            raise ControllerConfigError(f"{where}: tau_max_nm must be > 0, found "
+                                        f"{p.tau_max_nm}")
+    return K1, R, Gamma_inv, p0, tau_max
+
+
 def _compact(A: np.ndarray) -> np.ndarray:
     """The diagonal of A when A is diagonal (products become elementwise), else A."""
     d = np.diag(A).copy()
@@ -564,5 +575,5 @@ class ModelBasedPD(AdaptiveController):
     parameters as ``model_params`` for the paper's "known M, C and h"."""
 
     class Params(AdaptiveController.Params):
-        Gamma_inv: Gain = 0.0
-        adapt: bool = False
+        Gamma_inv: Gain = tunable(0.0)
+        adapt: bool = tunable(False)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import field_validator, model_validator
 
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Input, Output, tunable
 
 from ._common import ControllerConfigError
 
@@ -139,7 +139,8 @@ class BMFLCBlock(Block):
         f_low_hz: float = 3.0
         f_high_hz: float = 6.0
         step_hz: float = 0.1
-        mu_lms: float = 0.01
+        #: LMS gain, tunable; LMS is stable for 0 < mu_lms < 1 / n_f (n_f frequencies)
+        mu_lms: float = tunable(0.01)
         unit: str | None = "rad"
 
         @field_validator("n_ch")
@@ -154,20 +155,29 @@ class BMFLCBlock(Block):
             if not (0.0 < self.f_low_hz < self.f_high_hz):
                 raise ValueError(f"expected 0 < f_low_hz < f_high_hz, found "
                                  f"{self.f_low_hz}, {self.f_high_hz}")
+            n_f = band_frequencies(self.f_low_hz, self.f_high_hz, self.step_hz).size
+            if not 0.0 < self.mu_lms < 1.0 / n_f:
+                raise ValueError(f"mu_lms must be in (0, 1/n_f = {1.0 / n_f:.4g}) with {n_f} "
+                                 f"frequencies (LMS stability), found {self.mu_lms}")
             return self
+
+    @classmethod
+    def ports(cls, p: Params) -> list:
+        return [Input("s", p.n_ch, p.unit, description="signal to estimate"),
+                Output("s_hat", p.n_ch, p.unit, description="BMFLC a priori estimate"),
+                Output("e", p.n_ch, p.unit, description="s - s_hat")]
+
+    @classmethod
+    def check(cls, p: Params, period_s: float) -> None:
+        if p.f_high_hz >= 0.5 / period_s:
+            raise ControllerConfigError(
+                f"BMFLCBlock: f_high_hz = {p.f_high_hz} is at or above the Nyquist frequency "
+                f"{0.5 / period_s:g} Hz of period {period_s} s")
 
     def setup(self) -> None:
         p = self.p
-        if p.f_high_hz >= 0.5 / self.period_s:
-            raise ControllerConfigError(
-                f"BMFLCBlock: f_high_hz = {p.f_high_hz} is at or above the Nyquist frequency "
-                f"{0.5 / self.period_s:g} Hz of period {self.period_s} s")
         self.est = BMFLC(p.f_low_hz, p.f_high_hz, p.step_hz, p.mu_lms, p.n_ch)
-        self.s = self.declare_input("s", p.n_ch, p.unit, description="signal to estimate")
-        self.s_hat = self.declare_output("s_hat", p.n_ch, p.unit,
-                                         description="BMFLC a priori estimate")
-        self.e = self.declare_output("e", p.n_ch, p.unit, description="s - s_hat")
-        self._last = dict(p)
+        self.s, self.s_hat, self.e = self.inputs["s"], self.outputs["s_hat"], self.outputs["e"]
 
     def reset(self) -> None:
         super().reset()
@@ -178,16 +188,5 @@ class BMFLCBlock(Block):
         self.s_hat.v[:] = y
         self.e.v[:] = self.s.v - y
 
-    def parameter_changed(self, name: str) -> None:
-        mu = float(self.p.mu_lms)
-        if name == "mu_lms" and 0.0 < mu < 1.0 / self.est.basis.n_f:
-            self.est.mu = mu
-            self._last["mu_lms"] = mu
-            return
-        setattr(self.p, name, self._last[name])     # keep the block consistent
-        if name == "mu_lms":
-            raise ControllerConfigError(
-                f"BMFLCBlock: mu_lms must be in (0, 1/n_f = {1.0 / self.est.basis.n_f:.4g}), "
-                f"found {mu}")
-        raise ControllerConfigError(
-            f"BMFLCBlock: parameter '{name}' cannot change during a run (only mu_lms can)")
+    def retune(self) -> None:
+        self.est.mu = float(self.p.mu_lms)

@@ -50,9 +50,9 @@ from types import ModuleType
 from typing import Literal
 
 import numpy as np
-from pydantic import field_validator
+from pydantic import field_validator, model_validator
 
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Input, Output
 from cosim.errors import BlockError
 
 from ._common import ControllerConfigError, resolve_backend, vector
@@ -272,26 +272,32 @@ class EKFKinematics(Block):
                 raise ValueError(f"must be >= 0, found {v}")
             return v
 
+        @model_validator(mode="after")
+        def _positive_vectors(self) -> EKFKinematics.Params:
+            for name in ("process_psd", "meas_std_rad"):
+                a = vector(getattr(self, name), self.n_q, name)
+                if np.any(~np.isfinite(a)) or np.any(a <= 0.0):
+                    raise ValueError(f"{name} must be > 0, found {getattr(self, name)}")
+            return self
+
+    @classmethod
+    def ports(cls, p: Params) -> list:
+        n = p.n_q
+        return [Input("y", n, "rad", description="measured joint angles"),
+                Output("q_hat", n, "rad"), Output("qd_hat", n, "rad/s"),
+                Output("qdd_hat", n, "rad/s2", description="0 with constant_velocity")]
+
     def setup(self) -> None:
         p, where = self.p, type(self).__name__
         n = p.n_q
         psd = vector(p.process_psd, n, "process_psd", where)
         std = vector(p.meas_std_rad, n, "meas_std_rad", where)
-        if np.any(~np.isfinite(psd)) or np.any(psd <= 0.0):
-            raise ControllerConfigError(f"{where}: process_psd must be > 0, found "
-                                        f"{p.process_psd}")
-        if np.any(~np.isfinite(std)) or np.any(std <= 0.0):
-            raise ControllerConfigError(f"{where}: meas_std_rad must be > 0, found "
-                                        f"{p.meas_std_rad}")
         self.kf = KinematicKF(p.motion_model, float(self.period_s), psd, std,
                               p.init_std_rate, p.init_std_accel, p.steady_state,
                               p.freeze_gain)
-        self.y = self.declare_input("y", n, "rad", description="measured joint angles")
-        self.q_hat = self.declare_output("q_hat", n, "rad")
-        self.qd_hat = self.declare_output("qd_hat", n, "rad/s")
-        self.qdd_hat = self.declare_output("qdd_hat", n, "rad/s2",
-                                           description="0 with constant_velocity")
-        self._params = dict(p)
+        self.y = self.inputs["y"]
+        self.q_hat, self.qd_hat = self.outputs["q_hat"], self.outputs["qd_hat"]
+        self.qdd_hat = self.outputs["qdd_hat"]
         self._nb = resolve_backend(p.backend, _KERNELS, where)
         self.backend = "numpy" if self._nb is None else "numba"
         self._mode = numpy_rounding_mode(p.motion_model, n) if self._nb else 0
@@ -327,9 +333,3 @@ class EKFKinematics(Block):
     def _not_finite(self, t: float) -> None:
         raise BlockError(f"{type(self).__name__} at t = {t:.6g} s: measurement y is not "
                          f"finite: {self.y.v.tolist()}")
-
-    def parameter_changed(self, name: str) -> None:
-        old = self._params[name]
-        setattr(self.p, name, old)
-        raise ControllerConfigError(
-            f"{type(self).__name__}: parameter '{name}' cannot change during a run")

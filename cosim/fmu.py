@@ -200,7 +200,8 @@ def _parse_start(start: Any, type_: str) -> Any:
 
 
 class FMUComponent:
-    """One instance of an FMU in a run. Use as a context manager or call :meth:`close`.
+    """One instance of an FMU in a run (:class:`cosim.component.Component`). Use as a context
+    manager or call :meth:`close`.
 
     The master fills :attr:`u` (connected Real inputs, in :attr:`input_names` order) before
     :meth:`step` and reads :attr:`y` (Real outputs, in :attr:`output_names` order) after it;
@@ -208,7 +209,8 @@ class FMUComponent:
     so outputs land there with no copy.
     """
 
-    kind = "fmu"
+    #: an FMU is its own implementation; nothing to choose
+    backend = None
 
     def __init__(self, name: str, info: FMUInfo, *, logging_on: bool = False):
         self.name = name
@@ -232,6 +234,20 @@ class FMUComponent:
         self.input_names: list[str] = []
         self._in_n = 0
         self._out_n = 0
+
+    @classmethod
+    def from_plan(cls, cp: Any) -> FMUComponent:
+        """Instantiate the FMU of a :class:`cosim.plan.ComponentPlan` and set its start values
+        and parameters (FMI 2.0 section 4.2.4: after instantiation, before initialization)."""
+        comp = cls(cp.name, cp.fmu_info, logging_on=cp.logging)
+        try:
+            comp.instantiate()
+            for var, value in cp.start_values.items():
+                comp.set_value(var, value)
+        except BaseException:
+            comp.close()
+            raise
+        return comp
 
     # -- lifecycle ---------------------------------------------------------------------------
     def instantiate(self) -> None:
@@ -377,15 +393,17 @@ class FMUComponent:
         self._out_args = (self._io_args(self._out_vr, self._out_nvr, self._out_ptr,
                                         self._out_n) if self._out_nvr else None)
 
-    def bind_inputs(self, view: np.ndarray) -> None:
+    def bind_inputs(self, view: np.ndarray) -> bool:
         """Read the connected inputs straight from ``view`` (a contiguous slice of the master's
-        signal vector), when the connections are an identity copy of consecutive signals."""
+        signal vector), when the connections are an identity copy of consecutive signals.
+        Returns True: an FMU always can."""
         if view.shape != self.u.shape or not view.flags.c_contiguous or view.dtype != np.float64:
             raise ValueError(f"{self.name}: input view must be contiguous float64 "
                              f"of shape {self.u.shape}")
         self.u = view
         self._in_ptr = view.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._in_args = self._io_args(self._in_vr, self._in_nvr, self._in_ptr, self._in_n)
+        return True
 
     def connect_inputs(self, names: list[str]) -> list[str]:
         """Declare which Real inputs the master sets each step; returns the buffer order.

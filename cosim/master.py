@@ -1,6 +1,7 @@
 """The master algorithm: one integer clock, zero-order hold, Gauss-Seidel or Jacobi.
 
-:class:`Master` takes a :class:`~cosim.plan.Plan`, instantiates its components, lays their
+:class:`Master` takes a :class:`~cosim.plan.Plan` (a description), instantiates its components
+through :data:`KINDS` (every kind implements :class:`cosim.component.Component`), lays their
 outputs out in one signal vector ``S`` (each component's outputs contiguous, FMUs write into
 it directly) and runs the tick loop. Per tick ``k`` (time ``t = k * h``):
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,14 +28,21 @@ import numpy as np
 import pandas as pd
 
 from .blocks import BlockComponent
+from .component import Component
 from .errors import ExocosimError
 from .fmu import FMUComponent
-from .plan import Plan
+from .plan import ComponentPlan, Plan
 
 log = logging.getLogger(__name__)
 
 #: per-component time is measured on every TIME_EVERY-th tick (see Master.run)
 TIME_EVERY = 8
+
+#: how each kind of component (ComponentPlan.kind) is instantiated from its description
+KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
+    "fmu": FMUComponent.from_plan,
+    "block": BlockComponent.from_plan,
+}
 
 
 @dataclass
@@ -63,24 +72,19 @@ class Master:
 
     def __init__(self, plan: Plan):
         self.plan = plan
-        self.components: dict[str, FMUComponent | BlockComponent] = {}
+        self.components: dict[str, Component] = {}
         self._built = False
 
     # -- build -------------------------------------------------------------------------------
     def build(self) -> None:
         """Instantiate, set start values, lay out buffers and initialize, in plan order."""
         plan = self.plan
+        if self._built:
+            raise RuntimeError("Master.build: already built; close() first to build again")
         try:
             for name in plan.order:
                 cp = plan.components[name]
-                if cp.kind == "fmu":
-                    comp = FMUComponent(name, cp.fmu_info, logging_on=cp.logging)
-                    self.components[name] = comp
-                    comp.instantiate()
-                    for var, value in cp.start_values.items():
-                        comp.set_value(var, value)
-                else:
-                    self.components[name] = cp.block
+                self.components[name] = KINDS[cp.kind](cp)
             self._layout()
             for name in plan.order:
                 self.S_prev[:] = self.S  # so Jacobi-bound inputs see what is known so far
@@ -135,17 +139,17 @@ class Master:
         self._direct_inputs()
 
     def _direct_inputs(self) -> None:
-        """FMUs whose inputs are an identity copy of consecutive signals read them in place."""
+        """Components whose inputs are an identity copy of consecutive signals are offered to
+        read them in place (FMUs do; blocks keep their own buffer)."""
         jacobi = self.plan.algorithm == "jacobi"
         self.direct: set[str] = set()
         for name, (src, scale, _) in self.gathers.items():
-            comp = self.components[name]
-            if comp.kind != "fmu" or scale is not None or len(src) == 0:
+            if scale is not None or len(src) == 0:
                 continue
             if np.array_equal(src, np.arange(src[0], src[0] + len(src))):
                 buf = self.S_prev if jacobi else self.S
-                comp.bind_inputs(buf[src[0]:src[0] + len(src)])
-                self.direct.add(name)
+                if self.components[name].bind_inputs(buf[src[0]:src[0] + len(src)]):
+                    self.direct.add(name)
 
     def _gather_one(self, name: str, buf: np.ndarray) -> None:
         src, scale, offset = self.gathers[name]
@@ -244,8 +248,10 @@ class Master:
         df.attrs["units"] = units
         df.attrs["rates_hz"] = rates
         comp_time = {name: busy[i] for i, name in enumerate(plan.order)}
+        backends = {name: c.backend for name, c in self.components.items()
+                    if c.backend is not None}
         return RunResult(df, complete, None if complete else float(t[-1]), error, kind, wall,
-                         float(t[-1]), comp_time, units, rates)
+                         float(t[-1]), comp_time, units, rates, {"backends": backends})
 
     # -- cleanup -----------------------------------------------------------------------------
     def close(self) -> None:

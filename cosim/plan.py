@@ -1,8 +1,11 @@
-"""Build once, then run: resolve a scenario into an immutable plan.
+"""Build once, then run: resolve a scenario into a frozen plan that only describes.
 
-:func:`build_plan` resolves every name, size, unit, rate and the execution order, and collects
-every problem (with file, line and field) before anything is instantiated. The tick loop in
-:mod:`cosim.master` only moves numbers along what the plan fixed.
+:func:`build_plan` resolves every name, size, unit, rate, tunability and the execution order,
+and collects every problem (with file, line and field) before anything is instantiated. It
+reads FMU model descriptions and block classes (their validated ``Params`` and ``ports(p)``);
+it instantiates no FMU, constructs no block (no ``setup``, no allocation, no compile).
+:meth:`cosim.master.Master.build` instantiates; the tick loop only moves numbers along what
+the plan fixed. The same plan can be built and run any number of times.
 
 Timing rules (also in the README, "One clock"):
 
@@ -32,7 +35,8 @@ import numpy as np
 from pydantic import ValidationError
 
 from . import units
-from .blocks import BlockComponent, resolve_block_class
+from .block import OldStyleBlockError
+from .blocks import BlockDescription, describe_block, resolve_block_class
 from .errors import ExocosimError, Problem, ScenarioError
 from .fmu import FMUInfo, Variable
 from .scenario import Located, Scenario, pydantic_errors
@@ -40,23 +44,31 @@ from .scenario import Located, Scenario, pydantic_errors
 _ELEM = re.compile(r"^(.*)\[(\d+)\]$")
 #: relative tolerance when checking that a period or event time lies on the tick grid
 GRID_TOL = 1e-9
+#: an event value that was refused (a problem is recorded)
+_REFUSED = object()
 
 
-@dataclass
+@dataclass(frozen=True)
 class ComponentPlan:
+    """One component as described: what :data:`cosim.master.KINDS` instantiates from."""
+
     name: str
-    kind: str  # "fmu" | "block"
+    kind: str  # "fmu" | "block": the key of cosim.master.KINDS
     index: int  # declaration order
     period_ticks: int
+    period_s: float
     seed: int
+    #: every scalar variable (inputs, outputs, parameters with their variability)
     variables: dict[str, Variable]
     output_names: list[str]
     input_names: list[str]
+    #: FMUs: the model description, typed start values and parameters to set before
+    #: initialization, and the FMU's debug logging
     fmu_info: FMUInfo | None = None
-    block: BlockComponent | None = None
-    #: typed start values and parameters to set before initialization (FMUs)
     start_values: dict[str, Any] = field(default_factory=dict)
     logging: bool = False
+    #: blocks: the class, validated Params and declared ports
+    block: BlockDescription | None = None
 
 
 @dataclass(frozen=True)
@@ -83,7 +95,7 @@ class Event:
     where: tuple = ()  # scenario path of the event, for messages
 
 
-@dataclass
+@dataclass(frozen=True)
 class Plan:
     scenario: Scenario
     h: float
@@ -231,8 +243,9 @@ class _Builder:
             self._fmu_value(name, variables, pname, value, path + ("parameters", pname), starts)
         outputs = [v.name for v in info.by_causality("output")]
         inputs = [v.name for v in info.by_causality("input")]
-        return ComponentPlan(name, "fmu", index, period, seed, variables, outputs, inputs,
-                             fmu_info=info, start_values=starts, logging=spec.logging)
+        return ComponentPlan(name, "fmu", index, period, period * self.scn.step, seed, variables,
+                             outputs, inputs, fmu_info=info, start_values=starts,
+                             logging=spec.logging)
 
     def _fmu_path(self, spec: Any, path: tuple) -> Path | None:
         ref = spec.fmu
@@ -307,26 +320,44 @@ class _Builder:
     def _block(self, name: str, spec: Any, path: tuple, index: int, seed: int
                ) -> ComponentPlan | None:
         cls = resolve_block_class(spec.block, self.base_dir)
-        params = {k: units.parse_quantity(v) for k, v in spec.parameters.items()}
-        period_default = cls.period_s
-        period = self._period(spec, period_default, path, name)
+        period = self._period(spec, cls.period_s, path, name)
+        values = {k: units.parse_quantity(v) for k, v in spec.parameters.items()}
+        params = self._block_params(cls, values, path + ("parameters",), ())
+        if params is None:
+            return None
         try:
-            block = cls(params, seed=seed, period_s=period * self.scn.step)
+            desc = describe_block(cls, params, period * self.scn.step)
+        except OldStyleBlockError as exc:
+            self.problem(path + ("block",), str(exc))
+            return None
+        except (ValueError, TypeError, KeyError, ExocosimError) as exc:
+            self.problem(path + ("parameters",), f"{cls.__name__}: {exc}")
+            return None
+        return ComponentPlan(name, "block", index, period, period * self.scn.step, seed,
+                             desc.variables, desc.output_names, desc.input_names, block=desc)
+
+    def _block_params(self, cls: type, values: dict[str, Any], path: tuple,
+                      event_field: tuple) -> Any:
+        """``cls.Params`` validated from ``values``; problems located at ``path`` plus the
+        field, or (an event's value, ``event_field = (name,)``) at ``path`` with the field
+        named in the message."""
+        try:
+            return cls.Params(**values)
         except ValidationError as exc:
             for loc_path, err in pydantic_errors(exc):
-                field_path = path + ("parameters",) + loc_path
                 msg = err["msg"]
                 if err["type"] == "extra_forbidden":
                     msg = (f"{cls.__name__} has no parameter '{err['loc'][-1]}'"
                            + closest(str(err["loc"][-1]), list(cls.Params.model_fields)))
-                self.problem(field_path, msg)
+                if event_field:
+                    field_name = ".".join(map(str, loc_path)) or event_field[0]
+                    self.problem(path, f"{cls.__name__} parameter '{field_name}': {msg}")
+                else:
+                    self.problem(path + loc_path, msg)
             return None
-        except (ValueError, TypeError, KeyError) as exc:
-            self.problem(path + ("parameters",), f"{cls.__name__}: {exc}")
+        except (ValueError, TypeError) as exc:
+            self.problem(path, f"{cls.__name__}: {exc}")
             return None
-        bc = BlockComponent(name, block)
-        return ComponentPlan(name, "block", index, period, seed, bc.variables, bc.output_names,
-                             bc.input_names, block=bc)
 
     # -- wiring ------------------------------------------------------------------------------
     def endpoint(self, text: str, comps: dict[str, ComponentPlan], path: tuple,
@@ -447,7 +478,10 @@ class _Builder:
         return [sorted(g) for g in groups.values() if len(g) > 1]
 
     def events(self, comps: dict[str, ComponentPlan], n_ticks: int) -> list[Event]:
-        out = []
+        """Events in tick order. Each sets an input or a tunable parameter (FMI variability
+        ``tunable``; a block field declared with ``cosim.block.tunable``); a block's value is
+        validated by its Params with the earlier events applied."""
+        timed = []
         for i, ev in enumerate(self.scn.events):
             path = ("events", i)
             tick = self.ticks(ev.at, path + ("at",), "event time")
@@ -457,8 +491,12 @@ class _Builder:
                 self.problem(path + ("at",), f"event at {ev.at:g} s is after the end of the run "
                              f"({self.scn.duration:g} s)")
                 continue
+            timed.append((tick, i, ev))
+        out = []
+        block_values: dict[str, dict[str, Any]] = {}   # per block: its parameters so far
+        for tick, i, ev in sorted(timed, key=lambda e: (e[0], e[1])):
             for target, value in ev.set.items():
-                p = path + ("set", target)
+                p = ("events", i, "set", target)
                 comp, _, var = str(target).partition(".")
                 if comp not in comps:
                     if comp not in self.scn.components:
@@ -471,18 +509,44 @@ class _Builder:
                     self.problem(p, f"component '{comp}' has no variable '{var}'"
                                  + closest(var, _base_names(cp.variables)))
                     continue
-                values = value if isinstance(value, list) else [value] * len(names)
+                values = value if isinstance(value, list) and len(names) > 1 else [value]
+                if len(values) != len(names):
+                    self.problem(p, f"'{comp}.{var}' has {len(names)} elements, found "
+                                 f"{len(values)} values")
+                    continue
                 for n, v in zip(names, values):
-                    var_info = cp.variables[n]
-                    if var_info.causality == "input" or (var_info.causality == "parameter"
-                                                        and var_info.variability == "tunable"):
-                        typed = v if cp.kind == "block" else self._typed(var_info, v, p)
+                    typed = self._event_value(cp, n, v, p, block_values)
+                    if typed is not _REFUSED:
                         out.append(Event(tick, comp, n, typed, p))
-                    else:
-                        self.problem(p, f"'{comp}.{n}' ({var_info.causality}, "
-                                     f"{var_info.variability}) cannot change during a run; "
-                                     "events set inputs and tunable parameters")
-        return sorted(out, key=lambda e: e.tick)
+        return out
+
+    def _event_value(self, cp: ComponentPlan, name: str, value: Any, path: tuple,
+                     block_values: dict[str, dict[str, Any]]) -> Any:
+        var = cp.variables[name]
+        if var.causality == "input":
+            typed = self._typed(var, value, path)
+            return _REFUSED if typed is None else typed
+        if var.causality != "parameter" or var.variability != "tunable":
+            tunable = [n for n, v in cp.variables.items()
+                       if v.causality == "parameter" and v.variability == "tunable"]
+            what = ("a fixed parameter" if var.causality == "parameter"
+                    else f"{var.causality} ({var.variability})")
+            self.problem(path, f"'{cp.name}.{name}' is {what} and cannot change during a run; "
+                         "events set inputs and tunable parameters; tunable in "
+                         f"'{cp.name}': {', '.join(tunable) or 'none'}")
+            return _REFUSED
+        if cp.block is None:
+            typed = self._typed(var, value, path)
+            return _REFUSED if typed is None else typed
+        params = cp.block.params
+        current = block_values.setdefault(
+            cp.name, {k: getattr(params, k) for k in params.model_fields_set})
+        value = units.parse_quantity(value)
+        cls = cp.block.block_class
+        if self._block_params(cls, {**current, name: value}, path, (name,)) is None:
+            return _REFUSED
+        current[name] = value
+        return value
 
     def record(self, comps: dict[str, ComponentPlan]) -> list[tuple[str, str, str]]:
         """The record list, plus every signal a metric or figure uses (recorded once)."""

@@ -90,6 +90,7 @@ def write_run(result: RunResult, plan: Plan, out_dir: Path, *, csv: bool = False
         "wall_time_s": result.wall_time_s,
         "real_time_factor": result.real_time_factor,
         "component_time_s": result.component_time_s,
+        "backends": result.info.get("backends", {}),
         "algorithm": plan.algorithm,
         "order": plan.order,
         "delays_ticks": plan.delays,

@@ -97,7 +97,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from cosim import kernels
-from cosim.block import Block, BlockParams, matrix
+from cosim.block import Block, BlockParams, Input, Output, matrix, tunable
 from planners._svr_math import Arena, LagHistory, OnlineLSSVR, rbf_sqdist_matrix
 
 __all__ = ["SVRMotionPlanner", "SVRPlanner", "numba_available"]
@@ -495,8 +495,8 @@ class SVRPlannerParams(BlockParams):
     C_p: float | list[float] | list[list[float]] = Field(
         1.0, description="impedance matrix C_p (Eq. (29)): scalar (times I), diagonal or full")
     n_q: int = Field(2, ge=1, description="number of coordinates")
-    update: bool = Field(True, description="False stops updating Theta and b (Figs. 6-7)")
-    mode: Literal["svr", "impedance"] = Field("svr", description="impedance: gamma = C_p xi")
+    update: bool = tunable(True, description="False stops updating Theta and b (Figs. 6-7)")
+    mode: Literal["svr", "impedance"] = tunable("svr", description="impedance: gamma = C_p xi")
     refine_every: int = Field(0, ge=0, description="0 = the paper; N: clean Pi^-1 every N steps")
     backend: Backend = Field("auto", description="steady step compiled by numba or in numpy "
                                                  "(auto: numba when it imports)")
@@ -519,9 +519,6 @@ class SVRPlannerParams(BlockParams):
         return self
 
 
-_STRUCTURAL = ("m", "mu", "c_Q", "c_K", "C_p", "n_q", "refine_every", "backend")
-
-
 class SVRPlanner(Block):
     """Online LS-SVR motion planner (paper A), 250 Hz by default.
 
@@ -536,23 +533,33 @@ class SVRPlanner(Block):
     Params = SVRPlannerParams
     period_s = 0.004
 
+    @classmethod
+    def ports(cls, p: SVRPlannerParams) -> list:
+        n = p.n_q
+        return [Input("q", n, "rad", description="filtered coordinate q_bar"),
+                Input("z_delta", n, "rad/s2", description="z_delta of Eq. (25), previous step"),
+                Input("xi", n, "rad/s", description="xi of Eq. (12b)"),
+                Output("r", n, "rad", description="planned reference r2"),
+                Output("rd", n, "rad/s", description="r2_dot"),
+                Output("rdd", n, "rad/s2", description="r2_ddot = gamma"),
+                Output("y", n, "rad/s2", description="newest y (Eq. (31))"),
+                Output("window_full", 1, "1", description="1 once the window is full")]
+
     def setup(self) -> None:
         n = self.p.n_q
-        self.q = self.declare_input("q", n, "rad", description="filtered coordinate q_bar")
-        self.z_delta = self.declare_input("z_delta", n, "rad/s2",
-                                          description="z_delta of Eq. (25), previous step")
-        self.xi = self.declare_input("xi", n, "rad/s", description="xi of Eq. (12b)")
-        self.r = self.declare_output("r", n, "rad", description="planned reference r2")
-        self.rd = self.declare_output("rd", n, "rad/s", description="r2_dot")
-        self.rdd = self.declare_output("rdd", n, "rad/s2", description="r2_ddot = gamma")
-        self.y = self.declare_output("y", n, "rad/s2", description="newest y (Eq. (31))")
-        self.window_full = self.declare_output("window_full", 1, "1",
-                                               description="1 once the window is full")
+        ins, outs = self.inputs, self.outputs
+        self.q, self.z_delta, self.xi = ins["q"], ins["z_delta"], ins["xi"]
+        self.r, self.rd, self.rdd, self.y = outs["r"], outs["rd"], outs["rdd"], outs["y"]
+        self.window_full = outs["window_full"]
         self.core = SVRMotionPlanner(n, self.p.m, self.p.mu, self.p.c_Q, self.p.c_K,
                                      matrix(self.p.C_p, n, "C_p"), 1.0 / self.period_s,
                                      self.p.refine_every, self.p.backend)
         self.core.set_svr_enabled(self.p.mode == "svr")
-        self._built = {k: getattr(self.p, k) for k in _STRUCTURAL}
+
+    @property
+    def backend(self) -> str:
+        """The implementation of the steady step that runs: "numba" or "numpy"."""
+        return self.core.backend
 
     def reset(self) -> None:
         super().reset()
@@ -582,13 +589,5 @@ class SVRPlanner(Block):
                 f"(r, rd, rdd = {self.core.out.tolist()}) with finite inputs; the SVR "
                 "diverged (check the closed loop: z_delta, xi and the exoskeleton share M2)")
 
-    def parameter_changed(self, name: str) -> None:
-        if name == "mode":
-            self.core.set_svr_enabled(self.p.mode == "svr")
-        elif name in _STRUCTURAL:
-            old = self._built[name]
-            new = getattr(self.p, name)
-            object.__setattr__(self.p, name, old)
-            raise ValueError(f"SVRPlanner: parameter '{name}' fixes array sizes or the kernel "
-                             f"and cannot change during a run (tried {old!r} -> {new!r}); "
-                             "set it in the scenario's parameters instead")
+    def retune(self) -> None:
+        self.core.set_svr_enabled(self.p.mode == "svr")    # update is read in every step

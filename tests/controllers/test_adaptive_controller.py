@@ -339,14 +339,16 @@ def test_delta_estimates_the_interaction_eq24(oracle):
     ({"p0": [1.0, 2.0]}, "p0: expected a scalar or 7 values"),
     ({"tau_max_nm": -1.0}, "tau_max_nm must be > 0"),
     ({"tau_max_nm": [1.0, 1.0, 1.0]}, "tau_max_nm: expected a scalar or 2 values"),
-    ({"n_q": 3}, "n_q = 3 but model TwoLinkArm has n_q = 2"),
+    ({"n_q": 3}, "n_q = 3 but the model has n_q = 2"),
     ({"bmflc_band_hz": (3.0, 130.0)}, "at or above the Nyquist frequency 125 Hz"),
     ({"bmflc_band_hz": (6.0, 3.0)}, "expected 0 < f_low < f_high"),
     ({"model_params": {"mass": 1.0}}, "cannot build model TwoLinkArm with model_params"),
 ])
 def test_bad_parameters_raise_clear_errors(oracle, params, match):
+    # ValueError: a ValidationError of the Params (checked at validate) or a
+    # ControllerConfigError of ports()/check()/setup()
     base = {"model": oracle.path, "model_params": oracle.P_TRUE}
-    with pytest.raises(ControllerConfigError, match=match):
+    with pytest.raises(ValueError, match=match):
         AdaptiveController({**base, **params})
 
 
@@ -356,7 +358,7 @@ def test_bad_parameters_raise_clear_errors(oracle, params, match):
     ("controllers.bmflc.BMFLC", "does not implement plant.model.RigidBodyModel; missing: n_q"),
 ])
 def test_bad_model_path_raises_clear_errors(model, match):
-    with pytest.raises(ControllerConfigError, match=match):
+    with pytest.raises(ValueError, match=match):
         AdaptiveController({"model": model})
 
 
@@ -382,11 +384,11 @@ def test_runtime_parameter_changes(oracle):
     ctrl.step(0.0)
     u2, _ = hand_law(arm, *state, 2.0 * np.eye(2), 16.0 * np.eye(2))
     np.testing.assert_allclose(ctrl.u2.v, u2, rtol=1e-12)
-    with pytest.raises(ControllerConfigError, match="'bmflc_step_hz' fixes sizes"):
+    with pytest.raises(ValueError, match="'bmflc_step_hz' is fixed during a run; tunable: K1"):
         ctrl.set_parameter("bmflc_step_hz", 0.5)
     assert ctrl.p.bmflc_step_hz == 0.1
-    with pytest.raises(ControllerConfigError, match="R_inv: must be positive definite"):
-        ctrl.set_parameter("R_inv", -1.0)
+    with pytest.raises(ValueError, match="R_inv: must be positive definite"):
+        ctrl.set_parameter("R_inv", -1.0)          # the Params refuse it; nothing changes
     assert ctrl.p.R_inv == 0.0625
     np.testing.assert_array_equal(ctrl.R, 16.0 * np.eye(2))
 

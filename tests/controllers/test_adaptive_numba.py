@@ -127,14 +127,14 @@ def test_events_during_a_run_keep_both_steps_equal():
     ctrls = pair(FIG8)
     events = {200: ("adapt", False), 400: ("Gamma_inv", 2.0), 500: ("adapt", True),
               700: ("bmflc", True), 900: ("adapt_parameters", ["K_rud", "hand_Izz"]),
-              1100: ("R", 0.1), 1200: ("backend", "numpy")}
+              1100: ("R", 0.1), 1200: ("z_delta_form", "printed")}
     for k, vals in enumerate(random_inputs(1400, seed=4)):
         if k in events:
             for c in ctrls:
                 c.set_parameter(*events[k])
         feed(ctrls, vals, k * T)
         compare(ctrls)
-    assert ctrls[1].backend == "numpy"
+    assert ctrls[1].backend == "numba"
 
 
 def test_reset_restarts_both_identically():
@@ -241,9 +241,9 @@ def test_backend_choice_and_what_numba_does_not_cover(oracle):
         AdaptiveController({"model": oracle.path, "model_params": {**oracle.P_TRUE, "n_u": 3},
                             "backend": "numba"})
     c = AdaptiveController({**arm, "backend": "numpy"})
-    with pytest.raises(ControllerConfigError, match=r"does not cover model TwoLinkArm"):
+    with pytest.raises(ValueError, match=r"parameter 'backend' is fixed during a run"):
         c.set_parameter("backend", "numba")
-    assert c.p.backend == "numpy" and c.backend == "numpy"      # the block stays consistent
+    assert c.p.backend == "numpy" and c.backend == "numpy"
 
 
 def test_numba_backend_without_numba_is_an_error(monkeypatch):

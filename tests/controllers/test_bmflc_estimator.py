@@ -96,16 +96,21 @@ def test_bad_estimator_parameters(kwargs, match):
 def test_bad_block_parameters():
     from pydantic import ValidationError
     with pytest.raises(ControllerConfigError, match="Nyquist frequency 500 Hz"):
-        BMFLCBlock({"f_low_hz": 400.0, "f_high_hz": 600.0})
+        BMFLCBlock({"f_low_hz": 400.0, "f_high_hz": 600.0, "mu_lms": 1e-4})
     with pytest.raises(ValidationError, match="f_low_hz < f_high_hz"):
         BMFLCBlock({"f_low_hz": 6.0, "f_high_hz": 3.0})
     with pytest.raises(ValidationError, match="mu"):
         BMFLCBlock({"mu": 0.01})
+    with pytest.raises(ValidationError, match=r"mu_lms must be in \(0, 1/n_f = 0.03226\) with "
+                                              r"31 frequencies"):
+        BMFLCBlock({"mu_lms": 0.05})
+    assert BMFLCBlock.Params.tunable_fields() == ("mu_lms",)
     blk = BMFLCBlock()
-    with pytest.raises(ControllerConfigError, match="'step_hz' cannot change"):
+    with pytest.raises(ValueError, match="'step_hz' is fixed during a run; tunable: mu_lms"):
         blk.set_parameter("step_hz", 0.2)
     assert blk.p.step_hz == 0.1
-    with pytest.raises(ControllerConfigError, match="mu_lms must be in"):
+    with pytest.raises(ValidationError, match="mu_lms must be in"):
         blk.set_parameter("mu_lms", 0.5)
+    assert blk.p.mu_lms == 0.01 and blk.est.mu == 0.01     # a refused value changes nothing
     blk.set_parameter("mu_lms", 0.002)
     assert blk.est.mu == 0.002

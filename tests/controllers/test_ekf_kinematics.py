@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
 
-from controllers._common import ControllerConfigError
 from controllers.ekf import EKFKinematics
 
 H_S = 0.001
@@ -174,7 +173,8 @@ def test_constant_velocity_model(noisy):
     ({"meas_std_rad": [0.01, 0.01, 0.01]}, "meas_std_rad: expected a scalar or 2 values"),
 ])
 def test_bad_parameters(params, match):
-    with pytest.raises(ControllerConfigError, match=match):
+    from pydantic import ValidationError
+    with pytest.raises(ValidationError, match=match):    # Params: found at validate
         EKFKinematics(params)
 
 
@@ -185,7 +185,8 @@ def test_bad_parameters_validation():
     with pytest.raises(ValidationError, match="n_q"):
         EKFKinematics({"n_q": 0})
     blk = EKFKinematics()
-    with pytest.raises(ControllerConfigError, match="'process_psd' cannot change"):
+    assert EKFKinematics.Params.tunable_fields() == ()
+    with pytest.raises(ValueError, match="'process_psd' is fixed during a run; tunable: none"):
         blk.set_parameter("process_psd", 5.0)
     assert blk.p.process_psd == 1e4
     assert blk.period_s == 0.001 and blk.q_hat.unit == "rad" and blk.qd_hat.unit == "rad/s"

@@ -4,20 +4,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Input, Output, tunable
 
 
 class DegGain(Block):
     """y = k * u with u declared in degrees and y in radians-unaware degrees."""
 
     class Params(BlockParams):
-        k: float = 1.0
+        k: float = tunable(1.0)
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Input("u", 2, "deg"), Output("y", 2, "deg")]
+
     def setup(self) -> None:
-        self.u = self.declare_input("u", 2, "deg")
-        self.y = self.declare_output("y", 2, "deg")
+        self.u = self.inputs["u"]
+        self.y = self.outputs["y"]
 
     def step(self, t: float) -> None:
         self.y.v[:] = self.p.k * self.u.v
@@ -27,13 +31,18 @@ class Counter(Block):
     """Counts its own steps; outputs the count and the time it was stepped at."""
 
     class Params(BlockParams):
-        enabled: bool = True
+        enabled: bool = tunable(True)
+
+    @classmethod
+    def ports(cls, p):
+        return [Output("n", 1, "1"), Output("t", 1, "s"), Input("u", 1, None, start=7.0),
+                Output("seen", 1, None)]
 
     def setup(self) -> None:
-        self.n = self.declare_output("n", 1, "1")
-        self.t = self.declare_output("t", 1, "s")
-        self.u = self.declare_input("u", 1, None, start=7.0)
-        self.seen = self.declare_output("seen", 1, None)
+        self.n = self.outputs["n"]
+        self.t = self.outputs["t"]
+        self.u = self.inputs["u"]
+        self.seen = self.outputs["seen"]
 
     def reset(self) -> None:
         super().reset()
@@ -52,8 +61,12 @@ class Noise(Block):
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Output("y", 1, None)]
+
     def setup(self) -> None:
-        self.y = self.declare_output("y", 1, None)
+        self.y = self.outputs["y"]
 
     def step(self, t: float) -> None:
         self.y.v[0] = self.rng.standard_normal()
@@ -64,8 +77,12 @@ class Boom(Block):
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Output("y", 1, None)]
+
     def setup(self) -> None:
-        self.y = self.declare_output("y", 1, None)
+        self.y = self.outputs["y"]
 
     def step(self, t: float) -> None:
         if t >= 0.05:
@@ -78,8 +95,12 @@ class RadSource(Block):
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Output("y", 2, "rad")]
+
     def setup(self) -> None:
-        self.y = self.declare_output("y", 2, "rad")
+        self.y = self.outputs["y"]
 
     def step(self, t: float) -> None:
         self.y.v[0] = t
@@ -91,8 +112,12 @@ class Interrupter(Block):
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Output("y", 1, None)]
+
     def setup(self) -> None:
-        self.y = self.declare_output("y", 1, None)
+        self.y = self.outputs["y"]
 
     def step(self, t: float) -> None:
         if t >= 0.02:
@@ -105,9 +130,13 @@ class Echo(Block):
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Input("u", 1, None), Output("y", 1, None)]
+
     def setup(self) -> None:
-        self.u = self.declare_input("u", 1, None)
-        self.y = self.declare_output("y", 1, None)
+        self.u = self.inputs["u"]
+        self.y = self.outputs["y"]
 
     def step(self, t: float) -> None:
         self.y.v[0] = self.u.v[0] + 1.0
@@ -118,9 +147,47 @@ class DegSine(Block):
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Output("y", 2, "deg")]
+
     def setup(self) -> None:
-        self.y = self.declare_output("y", 2, "deg")
+        self.y = self.outputs["y"]
 
     def step(self, t: float) -> None:
         self.y.v[0] = 10.0 * np.sin(2 * np.pi * 1.5 * t)
         self.y.v[1] = -self.y.v[0]
+
+
+class OldStyle(Block):
+    """A block in the interface before ports(): ports declared in setup()."""
+
+    period_s = 0.001
+
+    def setup(self) -> None:
+        self.y = self.declare_output("y", 1, None)
+
+    def step(self, t: float) -> None:
+        self.y.v[0] = t
+
+
+class SetupCounter(Block):
+    """Counts how often its setup ran (class-wide), to show what validate runs."""
+
+    setups = 0
+    period_s = 0.001
+
+    class Params(BlockParams):
+        n: int = 2
+        gain: float = tunable(1.0)
+
+    @classmethod
+    def ports(cls, p):
+        return [Input("u", p.n, "rad"), Output("y", p.n, "rad")]
+
+    def setup(self) -> None:
+        type(self).setups += 1
+        self.u, self.y = self.inputs["u"], self.outputs["y"]
+
+    def step(self, t: float) -> None:
+        self.y.v[:] = self.p.gain * self.u.v

@@ -222,8 +222,7 @@ def test_block_backend_parameter_is_checked_and_fixed_during_a_run():
                                               r"or 'numba'"):
         SVRPlanner({"backend": "cuda"})
     blk = SVRPlanner({"backend": "numpy"})
-    with pytest.raises(ValueError, match=r"parameter 'backend' fixes .* \(tried 'numpy' -> "
-                                         r"'numba'\)"):
+    with pytest.raises(ValueError, match=r"parameter 'backend' is fixed during a run"):
         blk.set_parameter("backend", "numba")
     assert blk.p.backend == "numpy" and blk.core.backend == "numpy"
 

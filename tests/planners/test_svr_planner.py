@@ -306,8 +306,10 @@ def test_block_rejects_bad_parameters(params, fragment):
 
 
 def test_structural_parameter_cannot_change_during_a_run():
+    assert SVRPlanner.Params.tunable_fields() == ("update", "mode")
     blk = SVRPlanner({"m": 5, "mu": 5})
-    with pytest.raises(ValueError, match=r"parameter 'm' fixes array sizes .* \(tried 5 -> 9\)"):
+    with pytest.raises(ValueError, match=r"parameter 'm' is fixed during a run; tunable: "
+                                         r"update, mode"):
         blk.set_parameter("m", 9)
     assert blk.p.m == 5
     with pytest.raises(ValidationError):
