@@ -1,16 +1,22 @@
-"""The library calls behind the CLI: validate, run, and write a run folder."""
+"""The library calls behind the CLI: validate, run, and write a run folder.
+
+Validating imports the scenario schema, the plan and what the scenario names (block classes,
+FMU model descriptions); the master, results and reports (pandas, matplotlib, scipy.signal)
+are imported only by the calls that run.
+"""
 
 from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .master import Master, RunResult
 from .plan import Plan, build_plan, loop_summary
-from .report import write_report
-from .results import run_dir_for, write_run
 from .scenario import load_scenario
+
+if TYPE_CHECKING:
+    from .master import RunResult
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +39,8 @@ def plan_scenario(source: str | Path | dict, overrides: list[str] | None = None)
 def simulate(source: str | Path | dict | Plan, overrides: list[str] | None = None, *,
              progress: bool | None = None) -> RunResult:
     """Run a scenario in memory and return its :class:`RunResult` (nothing written)."""
+    from .master import Master
+
     plan = source if isinstance(source, Plan) else plan_scenario(source, overrides)
     with Master(plan) as master:
         return master.run(progress=progress)
@@ -49,6 +57,10 @@ def run(source: str | Path | dict, overrides: list[str] | None = None, *,
         out: str | Path | None = None, progress: bool | None = None, csv: bool = False,
         report: bool = True) -> Run:
     """Run a scenario and write its folder (signals, resolved scenario, run record, report)."""
+    from .master import Master
+    from .report import write_report
+    from .results import run_dir_for, write_run
+
     plan = plan_scenario(source, overrides)
     with Master(plan) as master:
         result = master.run(progress=progress)

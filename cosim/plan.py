@@ -143,6 +143,48 @@ def loop_summary(loop: list[str]) -> str:
     return " <-> ".join(f"{c}.{{{','.join(v)}}}" for c, v in groups.items())
 
 
+def strongly_connected(edges: dict[str, list[str]]) -> list[list[str]]:
+    """The strongly connected components of a directed graph (Tarjan's algorithm, iterative
+    so that long chains do not hit the recursion limit)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    on_stack: set[str] = set()
+    stack: list[str] = []
+    out: list[list[str]] = []
+    nodes = list(dict.fromkeys([*edges, *(d for ds in edges.values() for d in ds)]))
+    for root in nodes:
+        if root in index:
+            continue
+        work = [(root, iter(edges.get(root, ())))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    group = []
+                    while True:
+                        w = stack.pop()
+                        on_stack.discard(w)
+                        group.append(w)
+                        if w == node:
+                            break
+                    out.append(group)
+            elif child not in index:
+                index[child] = low[child] = len(index)
+                stack.append(child)
+                on_stack.add(child)
+                work.append((child, iter(edges.get(child, ()))))
+            elif child in on_stack:
+                low[node] = min(low[node], index[child])
+    return out
+
+
 def derive_seed(seed: int, name: str) -> int:
     """Seed of component ``name`` from the scenario seed: deterministic, independent streams."""
     ss = np.random.SeedSequence(entropy=int(seed), spawn_key=(zlib.crc32(name.encode()),))
@@ -447,35 +489,19 @@ class _Builder:
         return placed
 
     def loops(self, comps: dict[str, ComponentPlan], cons: list[Connection]) -> list[list[str]]:
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
-        nodes: dict[str, int] = {}
-
-        def node(c: str, v: str) -> int:
-            return nodes.setdefault(f"{c}.{v}", len(nodes))
-
-        edges: list[tuple[int, int]] = []
+        """Direct-feedthrough loops: strongly connected sets of more than one variable in the
+        graph of connections and output-on-input dependencies."""
+        edges: dict[str, list[str]] = {}
         for c in cons:
-            edges.append((node(c.src, c.src_var), node(c.dst, c.dst_var)))
+            edges.setdefault(f"{c.src}.{c.src_var}", []).append(f"{c.dst}.{c.dst_var}")
         for name, cp in comps.items():
             for out in cp.output_names:
                 deps = cp.variables[out].depends_on
                 ins = cp.input_names if deps is None else [d for d in deps
                                                            if d in cp.input_names]
                 for i in ins:
-                    edges.append((node(name, i), node(name, out)))
-        if not edges:
-            return []
-        n = len(nodes)
-        r, c = zip(*edges)
-        g = coo_matrix((np.ones(len(edges)), (r, c)), shape=(n, n))
-        _, labels = connected_components(g, directed=True, connection="strong")
-        names = list(nodes)
-        groups: dict[int, list[str]] = {}
-        for idx, lab in enumerate(labels):
-            groups.setdefault(int(lab), []).append(names[idx])
-        return [sorted(g) for g in groups.values() if len(g) > 1]
+                    edges.setdefault(f"{name}.{i}", []).append(f"{name}.{out}")
+        return sorted(sorted(g) for g in strongly_connected(edges) if len(g) > 1)
 
     def events(self, comps: dict[str, ComponentPlan], n_ticks: int) -> list[Event]:
         """Events in tick order. Each sets an input or a tunable parameter (FMI variability

@@ -75,7 +75,6 @@ from collections.abc import Mapping
 from math import prod
 
 import numpy as np
-from scipy.linalg import blas
 
 __all__ = ["Arena", "OnlineLSSVR", "LagHistory", "rbf_sqdist_matrix"]
 
@@ -163,6 +162,9 @@ class OnlineLSSVR:
                                22, 23, 24])
         self._DU = a["svr.DU"]
         self._DUT = self._DU.T
+        from scipy.linalg.blas import dgemm  # here, not at import: scipy.linalg costs ~0.3 s
+
+        self._dgemm = dgemm
         self._last_s = 0
 
     @staticmethod
@@ -284,7 +286,7 @@ class OnlineLSSVR:
         self._Dflat[self._Didx] = (-pss, -psb, -psb, -pbb + z8, d12, d12, d13, d13, d14, d14,
                                    d22, d23, d24, d23, d33, d34, d24, d34, d44)
         self._D.dot(U, self._DU)
-        blas.dgemm(1.0, self._UT, self._DUT, 1.0, self._PF, trans_b=1, overwrite_c=1)
+        self._dgemm(1.0, self._UT, self._DUT, 1.0, self._PF, trans_b=1, overwrite_c=1)
 
     # -- Eq. (36), (39) ----------------------------------------------------------------------
     def theta_b(self) -> tuple[np.ndarray, np.ndarray]:

@@ -199,3 +199,25 @@ def test_run_record_names_the_backends(tmp_path):
     assert record["backends"]["planner"] == "numpy"
     assert record["backends"]["ekf"] in ("numba", "numpy")
     assert np.isfinite(run.result.signals.to_numpy()).all()
+
+
+def test_strongly_connected_matches_scipy():
+    # oracle: scipy's connected_components(connection="strong") on random graphs
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from cosim.plan import strongly_connected
+
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        n = int(rng.integers(1, 30))
+        m = int(rng.integers(0, 3 * n))
+        src, dst = rng.integers(0, n, m), rng.integers(0, n, m)
+        edges: dict[str, list[str]] = {f"v{i}": [] for i in range(n)}
+        for a, b in zip(src, dst):
+            edges[f"v{a}"].append(f"v{b}")
+        g = coo_matrix((np.ones(m), (src, dst)), shape=(n, n))
+        _, labels = connected_components(g, directed=True, connection="strong")
+        want = sorted(sorted(f"v{i}" for i in np.flatnonzero(labels == lab))
+                      for lab in np.unique(labels))
+        assert sorted(sorted(c) for c in strongly_connected(edges)) == want, trial
