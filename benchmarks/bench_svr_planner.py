@@ -11,9 +11,9 @@ the same run, alternately, ``--repeats`` times (medians of all timed steps):
   Eq. (37) (the Pi matrix itself kept up to date in O(mu));
 * both backends through the SVRPlanner block (port copies and the finiteness check included).
 
-The numba and numpy outputs must agree within 1e-12 (they are identical where numba's exp
-is numpy's; 1e-6 elsewhere, see planners/_svr_numba.py) and the recursive and inverse ones
-within 1e-6, else the script stops. The numba step's compile time (empty cache,
+The numba and numpy outputs must agree within 1e-6 (rounding, amplified by the window's
+conditioning; see planners/_svr_numba.py) and the recursive and inverse ones within 1e-6,
+else the script stops. The numba step's compile time (empty cache,
 in a subprocess) and its load time from the cache are reported too (``--no-compile`` skips
 the subprocess). The load average is printed: the machine may be shared.
 
@@ -32,7 +32,6 @@ import time
 import numpy as np
 
 from planners._svr_math import OnlineLSSVR
-from planners._svr_numba import exp_matches_numpy
 from planners.svr import SVRMotionPlanner, SVRPlanner
 
 CS = 250.0
@@ -183,8 +182,9 @@ def main() -> None:
     if worst_inv > 1e-6:
         raise SystemExit(f"recursive and direct-inverse planners disagree: max relative gamma "
                          f"difference {worst_inv:.3g} > 1e-6")
-    # bit-identical where numba's exp is numpy's (see planners/_svr_numba.py), else rounding
-    tol_nb = 1e-12 if exp_matches_numpy() else 1e-6
+    # rounding, amplified by cond(Pi) ~ 3e5 (see planners/_svr_numba.py): the level of the
+    # recursion's own deviation from the direct inverse
+    tol_nb = 1e-6
     if worst_nb > tol_nb:
         raise SystemExit(f"numba and numpy planners disagree: max relative gamma difference "
                          f"{worst_nb:.3g} > {tol_nb:g}")

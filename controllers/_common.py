@@ -1,17 +1,15 @@
 """Helpers shared by the controller blocks: loading a known model from a class path (the
-syntax of :mod:`cosim.classpath`, as a scenario's ``block:``), checked gain matrices, and
-loading the numba kernels of the fast steps."""
+syntax of :mod:`cosim.classpath`, as a scenario's ``block:``), the model's sizes, and checked
+gain matrices. (Compiled backends: :class:`cosim.kernels.CompiledBackend`.)"""
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 
-from cosim import kernels
 from cosim.block import matrix
 from cosim.classpath import ClassPathError, resolve_class, split
 from cosim.errors import ExocosimError
@@ -134,12 +132,3 @@ def solve_small(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.array([A[1, 1] * b[0] - A[0, 1] * b[1],
                          A[0, 0] * b[1] - A[1, 0] * b[0]]) / det
     return np.linalg.solve(A, b)
-
-
-def resolve_backend(backend: str, module: str, where: str, unsupported: str = ""
-                    ) -> ModuleType | None:
-    """:func:`cosim.kernels.resolve_backend` for controllers: the reference is the numpy
-    step and every problem is a :class:`ControllerConfigError`."""
-    return kernels.resolve_backend(backend, module, where, unsupported=unsupported,
-                                   error=ControllerConfigError,
-                                   unavailable=ControllerConfigError)

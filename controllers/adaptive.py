@@ -101,6 +101,7 @@ from pydantic import field_validator, model_validator
 
 from cosim.block import Block, BlockParams, Input, Output, tunable
 from cosim.errors import BlockError
+from cosim.kernels import CompiledBackend
 from plant.model import RigidBodyModel
 
 from ._common import (
@@ -109,7 +110,6 @@ from ._common import (
     gain_matrix,
     load_model,
     model_sizes,
-    resolve_backend,
     solve_small,
     vector,
 )
@@ -119,10 +119,13 @@ log = logging.getLogger(__name__)
 
 Gain = float | list[float] | list[list[float]]
 
-class AdaptiveController(Block):
+class AdaptiveController(Block, CompiledBackend):
     """Adaptive controller u2 of paper A, Eq. (11)-(13), mapped to actuator torques by J_ue."""
 
     period_s = 0.004
+    KERNELS = "controllers._adaptive_numba"
+    BACKEND_ERRORS = (ControllerConfigError, ControllerConfigError)
+    KERNEL_STATE = ("_fill_terms",)      # the model's compiled closure, rebuilt on load
 
     class Params(BlockParams):
         n_q: int = 2
@@ -318,17 +321,8 @@ class AdaptiveController(Block):
         self._build_fast()
 
     # -- the numba step ----------------------------------------------------------------------
-    def __getstate__(self) -> dict[str, Any]:
-        state = dict(self.__dict__)
-        state["_nb"] = None                 # a module and a closure do not pickle; rebuilt
-        state.pop("_fill_terms", None)
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        if self.backend == "numba":
-            self._select_backend()
-            self._build_fast()
+    def kernels_loaded(self) -> None:
+        self._build_fast()
 
     def _fast_unsupported(self) -> str:
         """What of this configuration the numba step does not cover ("" if nothing)."""
@@ -341,9 +335,7 @@ class AdaptiveController(Block):
         return ""
 
     def _select_backend(self) -> None:
-        self._nb = resolve_backend(self.p.backend, "controllers._adaptive_numba",
-                                   type(self).__name__, self._fast_unsupported())
-        self.backend = "numpy" if self._nb is None else "numba"
+        self.use_backend(self.p.backend, type(self).__name__, self._fast_unsupported())
 
     def _build_fast(self) -> None:
         """The numba step's arrays for the current gains, flags and p_tilde_hat: the

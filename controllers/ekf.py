@@ -37,15 +37,13 @@ band and exaggerates the tremor by 20-40 %.
 
 Speed: ``backend: auto`` (default) runs the block's step as one numba-compiled call
 (:func:`controllers._ekf_numba.ekf_step`: the check of y, predict, update and the outputs),
-the numpy step of :class:`KinematicKF` being the reference it is tested against; in the
-rounding mode :func:`numpy_rounding_mode` selects they are bitwise equal. Medians of one step
-(benchmarks/bench_controllers.py, AMD EPYC, 2 joints): gain frozen 24 -> 2.6 us, gain still
-varying 80 -> 3.1 us.
+the numpy step of :class:`KinematicKF` being the reference it is tested against; they agree
+to rounding (see that module). Medians of one step (benchmarks/bench_controllers.py, AMD
+EPYC, 2 joints): gain frozen 24 -> 2.6 us, gain still varying 80 -> 3.1 us.
 """
 
 from __future__ import annotations
 
-from functools import cache
 from types import ModuleType
 from typing import Literal
 
@@ -54,10 +52,9 @@ from pydantic import field_validator, model_validator
 
 from cosim.block import Block, BlockParams, Input, Output
 from cosim.errors import BlockError
+from cosim.kernels import CompiledBackend
 
-from ._common import ControllerConfigError, resolve_backend, vector
-
-_KERNELS = "controllers._ekf_numba"
+from ._common import ControllerConfigError, vector
 
 
 def kinematic_model(kind: str, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -148,13 +145,12 @@ class KinematicKF:
         self._state[3] = value
 
     def step_numba(self, kernels: ModuleType, y: np.ndarray, q_hat: np.ndarray,
-                   qd_hat: np.ndarray, qdd_hat: np.ndarray, mode: int = 0) -> bool:
+                   qd_hat: np.ndarray, qdd_hat: np.ndarray) -> bool:
         """:meth:`step` by :func:`controllers._ekf_numba.ekf_step` (``kernels`` is that
-        module), writing x[:, 0], x[:, 1] and (d = 3) x[:, 2] into the three float64 arrays;
-        ``mode``: how the products round (see :func:`numpy_rounding_mode`). Returns False,
-        changing nothing, when y is not finite."""
+        module), writing x[:, 0], x[:, 1] and (d = 3) x[:, 2] into the three float64 arrays.
+        Returns False, changing nothing, when y is not finite."""
         status = kernels.ekf_step(y, self.x, self.P, self.F, self.Q, self.r, self._K_prev,
-                                  self._K_buf, self._state, mode, q_hat, qd_hat, qdd_hat)
+                                  self._K_buf, self._state, q_hat, qd_hat, qdd_hat)
         if status == 2:
             raise ControllerConfigError(f"KinematicKF.step_numba: state size {self.d}; the "
                                         "kernel covers 2 (constant_velocity) and 3 "
@@ -203,46 +199,13 @@ class KinematicKF:
         raise ControllerConfigError("EKFKinematics: the Riccati recursion did not converge")
 
 
-@cache
-def numpy_rounding_mode(kind: str, n: int) -> int:
-    """The rounding mode of :func:`controllers._ekf_numba.ekf_step` (1: FMA chains as
-    OpenBLAS's dgemm, 2: the same with the prediction as its dgemv) that is bitwise equal to
-    the numpy step for ``n`` joints of model ``kind`` on this machine, or 0 (plain loops,
-    equal to rounding) when neither is or numba cannot be used. Checked once per process and
-    shape: one step from each of 200 random states, half with a frozen gain."""
-    nb = resolve_backend("auto", _KERNELS, "EKFKinematics")
-    if nb is None:
-        return 0
-    for mode in (1, 2):
-        if _bitwise_equal(nb, kind, n, mode):
-            return mode
-    return 0
-
-
-def _bitwise_equal(nb: ModuleType, kind: str, n: int, mode: int) -> bool:
-    rng = np.random.default_rng(12345)
-    d = 3 if kind == "constant_acceleration" else 2
-    kfs = [KinematicKF(kind, 1e-3, np.full(n, 1e4), np.full(n, 1e-2), 1.0, 10.0)
-           for _ in range(2)]
-    out = [np.empty(n) for _ in range(3)]
-    for trial in range(200):
-        x, P = rng.normal(size=(n, d)), rng.normal(size=(n, d, d))
-        P = np.einsum("nij,nkj->nik", P, P)
-        K, y = rng.normal(size=(n, d)), rng.normal(size=n)
-        for kf in kfs:
-            kf.x, kf.P, kf.started = x * [1.0, 10.0, 100.0][:d], P.copy(), True
-            kf.K_ss = K if trial % 2 else None
-        kfs[0].step(y)
-        kfs[1].step_numba(nb, y, *out, mode=mode)
-        if not (np.array_equal(kfs[0].x, kfs[1].x) and np.array_equal(kfs[0].P, kfs[1].P)):
-            return False
-    return True
-
-class EKFKinematics(Block):
+class EKFKinematics(Block, CompiledBackend):
     """Estimate q, qd (and qdd) of each joint from the noisy measured angle ``y``."""
 
     period_s = 0.001
     feedthrough = True
+    KERNELS = "controllers._ekf_numba"
+    BACKEND_ERRORS = (ControllerConfigError, ControllerConfigError)
 
     class Params(BlockParams):
         n_q: int = 2
@@ -298,28 +261,16 @@ class EKFKinematics(Block):
         self.y = self.inputs["y"]
         self.q_hat, self.qd_hat = self.outputs["q_hat"], self.outputs["qd_hat"]
         self.qdd_hat = self.outputs["qdd_hat"]
-        self._nb = resolve_backend(p.backend, _KERNELS, where)
-        self.backend = "numpy" if self._nb is None else "numba"
-        self._mode = numpy_rounding_mode(p.motion_model, n) if self._nb else 0
+        self.use_backend(p.backend, where)
 
     def reset(self) -> None:
         super().reset()
         self.kf.reset()
 
-    def __getstate__(self) -> dict[str, object]:
-        state = dict(self.__dict__)
-        state["_nb"] = None                 # a module does not pickle; loaded again
-        return state
-
-    def __setstate__(self, state: dict[str, object]) -> None:
-        self.__dict__.update(state)
-        if self.backend == "numba":
-            self._nb = resolve_backend("numba", _KERNELS, type(self).__name__)
-
     def step(self, t: float) -> None:
         if self._nb is not None:
             if not self.kf.step_numba(self._nb, self.y.v, self.q_hat.v, self.qd_hat.v,
-                                      self.qdd_hat.v, self._mode):
+                                      self.qdd_hat.v):
                 self._not_finite(t)
             return
         if not np.all(np.isfinite(self.y.v)):

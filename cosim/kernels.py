@@ -1,13 +1,25 @@
-"""Compiled fast paths for blocks and models: loading numba kernel modules and choosing a
-backend, in one place for controllers/, planners/ and plant/.
+"""Compiled fast paths for blocks and models: loading numba kernel modules, choosing a
+backend and keeping it across copies, in one place for controllers/, planners/ and plant/.
 
 A block or model with a compiled step keeps its reference implementation (numpy or plain
 Python) beside it and takes a ``backend`` parameter: ``"auto"`` (compiled when numba imports
 and compiles, else the reference with one logged warning), the reference's name, or
 ``"numba"`` (an error when numba cannot be used). Importing a kernel module compiles its
-kernels or loads them from numba's cache; that happens once per process, at construction,
-never inside a step. The numba intrinsics shared by the kernels are in
-:mod:`cosim.kernels_numba`.
+kernels or loads them from numba's cache; that happens once per process, at construction
+(``Master.build``, never ``validate``), never inside a step. The numba intrinsics shared by
+the kernels are in :mod:`cosim.kernels_numba`.
+
+:class:`CompiledBackend` is the one mechanism: a class names its kernel module and reference,
+calls :meth:`CompiledBackend.use_backend` once, and finds the module in ``self._nb`` (None:
+the reference runs) and the choice in ``self.backend``; copies and pickles drop the module
+(and the closures named in ``KERNEL_STATE``) and load them again.
+
+What the backends promise: the same inputs and backend give identical bytes; the compiled and
+the reference step agree to rounding (1e-12 relative where the computation is
+well-conditioned), not bit for bit, because the reference's sums run through BLAS and its
+``exp`` through numpy's SIMD code, which round as the CPU and library choose. Where a step
+amplifies rounding (the SVR's recursive inverse, cond(Pi) ~ 3e5), the tests bound the
+difference by the effect of a one-ulp change of the inputs instead.
 """
 
 from __future__ import annotations
@@ -17,7 +29,7 @@ import logging
 import time
 from collections.abc import Callable
 from types import ModuleType
-from typing import Any
+from typing import Any, ClassVar
 
 log = logging.getLogger(__name__)
 
@@ -85,3 +97,52 @@ def resolve_backend(backend: str, module: str, where: str, *, reference: str = "
             log.warning("%s: numba does not import or compile (%r); using the %s "
                         "implementation", where, err, reference)
     return mod
+
+
+class CompiledBackend:
+    """Mixin: one compiled backend chosen per instance, kept across copies and pickles.
+
+    Subclasses set :attr:`KERNELS` (the kernel module), :attr:`REFERENCE` (the name of the
+    reference implementation), optionally :attr:`BACKEND_ERRORS` (the exceptions for a bad
+    choice and for numba missing), :attr:`KERNEL_PREPARE` (a warm-up run once per process after
+    the import) and :attr:`KERNEL_STATE` (attributes holding compiled closures; dropped when
+    pickled and rebuilt by :meth:`kernels_loaded`).
+    """
+
+    KERNELS: ClassVar[str] = ""
+    REFERENCE: ClassVar[str] = "numpy"
+    BACKEND_ERRORS: ClassVar[tuple[type[Exception], type[Exception]]] = (ValueError,
+                                                                         ImportError)
+    KERNEL_PREPARE: ClassVar[Callable[[ModuleType], None] | None] = None
+    KERNEL_STATE: ClassVar[tuple[str, ...]] = ()
+
+    backend: str
+    _nb: ModuleType | None
+
+    def use_backend(self, requested: str, where: str, unsupported: str = ""
+                    ) -> ModuleType | None:
+        """Choose: sets and returns ``self._nb`` (the kernel module, or None for the
+        reference) and ``self.backend`` ("numba" or :attr:`REFERENCE`)."""
+        error, unavailable = self.BACKEND_ERRORS
+        prepare = type(self).KERNEL_PREPARE
+        self._nb = resolve_backend(requested, self.KERNELS, where, reference=self.REFERENCE,
+                                   unsupported=unsupported, error=error,
+                                   unavailable=unavailable, prepare=prepare)
+        self.backend = self.REFERENCE if self._nb is None else "numba"
+        return self._nb
+
+    def kernels_loaded(self) -> None:
+        """Hook: rebuild what :attr:`KERNEL_STATE` names after unpickling (default: nothing)."""
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_nb"] = None                     # a module and closures do not pickle
+        for name in self.KERNEL_STATE:
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if self.backend == "numba":
+            self.use_backend("numba", type(self).__name__)
+            self.kernels_loaded()

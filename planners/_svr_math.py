@@ -199,26 +199,30 @@ class OnlineLSSVR:
         While the window is not full the sample is appended (Eq. (43) alone); when it is full
         the oldest sample is dropped (Eq. (45)-(48)).
         """
-        s = self.next_slot()
         if z1 is not self.z1:
             self.z1[:] = z1
-            z1 = self.z1
+        if self.n_active == self.W:
+            return self.slide(kz, t)
+        s = self.next_slot()
         if self.n_active == 0:
             self._first()
-        elif self.n_active < self.W:
-            self._grow(kz, z1, s)
         else:
-            self._slide(kz, z1, s)
-        if self.n_active < self.W:
-            self.n_active += 1
-        self.n_added += 1
-        self.slot_time[s] = t
-        return s
+            self._grow(kz, self.z1, s)
+        self.n_active += 1
+        return self._added(s, t)
 
-    def slide(self, kz: np.ndarray, t: int) -> int:
-        """:meth:`add` for a full window with ``z1 = P kz`` already in :attr:`z1`."""
-        s = self.n_added % self.W
-        self._slide(kz, self.z1, s)
+    def slide(self, kz: np.ndarray | None, t: int, *, computed: bool = False) -> int:
+        """:meth:`add` for a full window with ``z1 = P kz`` already in :attr:`z1`: the sample
+        replaces the oldest one (Eq. (41)-(48)); returns its slot. ``computed=True``: the
+        compiled step (:mod:`planners._svr_numba`) has done the arithmetic on the same arrays,
+        only the bookkeeping is left (``kz`` is not used)."""
+        s = self.next_slot()
+        if not computed:
+            self._slide(kz, self.z1, s)
+        self._last_s = s               # U[0] is e_s now
+        return self._added(s, t)
+
+    def _added(self, s: int, t: int) -> int:
         self.n_added += 1
         self.slot_time[s] = t
         return s
@@ -273,7 +277,6 @@ class OnlineLSSVR:
         # rows of U: e_s, e_bias, -v, p_s, p_b (p with entries s, bias zeroed)
         U[0, self._last_s] = 0.0
         U[0, s] = 1.0
-        self._last_s = s
         U[2, s] = -1.0
         U[2, b] = 0.0
         U[3] = P[s]
@@ -401,10 +404,19 @@ class LagHistory:
 
     def push(self, q: np.ndarray, r: np.ndarray) -> None:
         """Append ``x_(t+1) = [q, r]``."""
-        self.t += 1
-        p = self._p = self.t % self.L
+        p = self.advance()
         self._wq[p][...] = q
         self._wr[p][...] = r
+
+    def advance(self, *, sums: bool = False) -> int:
+        """The bookkeeping of a new sample; returns its ring position. :meth:`push` writes the
+        sample; the compiled step writes it itself and, with ``sums=True``, also advanced
+        ``S`` (the arithmetic of :meth:`update_sums`)."""
+        self.t += 1
+        self._p = self.t % self.L
+        if sums:
+            self.sums_time = self.t
+        return self._p
 
     def q3(self) -> np.ndarray:
         """``q`` of the three newest samples, oldest first (3 x n_q view), for Eq. (26)."""

@@ -7,26 +7,22 @@ prediction, rank-5 update of Pi^-1 and the Eq. (21) integration - in one compile
 very arrays the numpy code uses (all of them views into one :class:`planners._svr_math.Arena`,
 so the call takes one float array, one int array of offsets and the three inputs).
 
-Same numbers as numpy, bit for bit
-----------------------------------
-With the defaults of Eq. (49), cond(Pi) ~ 3e5: a one-ulp change anywhere in a step shows up
-as ~2e-7 relative in Pi^-1 and ~2e-10 in gamma a few hundred steps later (measured with loops
-that sum in another order). So the kernel repeats the numpy operations one for one:
-
-* the matrix-vector products numpy does with ``dot`` are ``np.dot(..., out)`` here, which
-  numba sends to scipy's OpenBLAS - the same kernels as numpy's OpenBLAS, so the same sums in
-  the same order;
-* the two small matrix products of the update (``D @ U`` and the rank-5 ``dgemm`` with
-  beta = 1) cost ~6 us through BLAS; they run as loops with the FMA chain over k that
-  OpenBLAS's kernels use, which :func:`gemm_loops_match_blas` checks once per process (else
-  the kernel calls BLAS for them too);
-* element-wise steps and the scalar algebra of Eq. (44)-(48) are the same IEEE operations
-  (no fastmath, hence no other FMA contraction);
-* ``exp`` is libm's on both sides where numpy has no SIMD float64 exp (CPUs without AVX512F);
-  :func:`exp_matches_numpy` says whether that holds on the running machine.
-
-The tests check the numba step against the numpy step to 1e-12 over 5000 steps; the
-difference is exactly 0 on the development machine (AMD EPYC, AVX2).
+Rounding, against the numpy step
+--------------------------------
+The kernel repeats the numpy step's operations in the same order: the matrix-vector products
+numpy does with ``dot`` are ``np.dot(..., out)`` here (scipy's OpenBLAS, the same kernels as
+numpy's); the two small matrix products of the update (``D @ U`` and the rank-5 update of
+Pi^-1, ~6 us through BLAS) run as loops that accumulate by FMA (``llvm.fma``, one rounding
+per multiply-add, as OpenBLAS's FMA kernels do); element-wise steps and the scalar algebra of
+Eq. (44)-(48) are the same IEEE operations (no fastmath); ``exp`` is libm's, where numpy
+uses its own SIMD exp on CPUs with AVX512F. So the two agree to rounding, not to the bit
+(they are bitwise equal where OpenBLAS's kernels are FMA chains and numpy's exp is libm's).
+With the defaults of Eq. (49), cond(Pi) ~ 3e5, and the recursion carries a one-ulp change of
+a kernel entry to ~1e-7 relative in Pi^-1 and up to ~1e-7 of the planned motion's scale
+within a few hundred steps: this is the conditioning of the LS-SVR, the same for a one-ulp
+change of numpy's own exp. tests/planners/test_svr_numba.py therefore bounds the difference
+between the backends by that of a one-ulp perturbation of exp, and asks 1e-12 in a
+well-conditioned configuration.
 
 Compilation
 -----------
@@ -38,44 +34,39 @@ construction when its backend is numba - and no step pays for it.
 
 from __future__ import annotations
 
-from functools import cache
-
 import numpy as np
 from numba import njit
 
 from cosim.kernels_numba import fma as _fma
 from planners._svr_math import Arena
 
-__all__ = ["ARRAYS", "SIGNATURE", "scratch_shapes", "make_layout", "steady_step",
-           "gemm_loops_match_blas", "exp_matches_numpy"]
+__all__ = ["ARRAYS", "SIGNATURE", "scratch_shapes", "make_layout", "steady_step"]
 
 #: arena arrays the kernel reads and writes, in the order of their offsets in the layout
 ARRAYS = ("hist.buf", "hist.E", "hist.S", "hist.diff", "hist.scale", "hist.ones",
           "svr.P", "svr.Y", "svr.U", "svr.D", "svr.DU",
           "pl.Cp", "pl.stencil", "pl.A", "pl.bufs", "pl.cpxi", "pl.kz",
-          "nb.q3", "nb.xi", "nb.tmp", "nb.c_Q")
-_N = len(ARRAYS)                 # layout[_N:] = n_q, m, W, L, loops
+          "nb.q3", "nb.xi", "nb.c_Q")
+_N = len(ARRAYS)                 # layout[_N:] = n_q, m, W, L
 
 
 def scratch_shapes(n_q: int, window: int) -> dict[str, tuple[int, ...]]:
     """Arena arrays only the kernel uses (scratch and the constant c_Q)."""
-    n = window + 1
-    return {"nb.q3": (3, n_q), "nb.xi": (n_q,), "nb.tmp": (n, n), "nb.c_Q": (1,)}
+    return {"nb.q3": (3, n_q), "nb.xi": (n_q,), "nb.c_Q": (1,)}
 
 
 def make_layout(arena: Arena, n_q: int, m: int, window: int, depth: int) -> np.ndarray:
-    """Offsets of :data:`ARRAYS` in ``arena.buf``, then n_q, m, W, L and whether the two
-    small products of the update run as loops (:func:`gemm_loops_match_blas`), as int64."""
+    """Offsets of :data:`ARRAYS` in ``arena.buf``, then n_q, m, W, L, as int64."""
     missing = [k for k in ARRAYS if k not in arena.offsets]
     if missing:
         raise KeyError(f"make_layout: the arena lacks {missing}")
-    return np.array([arena.offsets[k] for k in ARRAYS]
-                    + [n_q, m, window, depth, int(gemm_loops_match_blas())], dtype=np.int64)
+    return np.array([arena.offsets[k] for k in ARRAYS] + [n_q, m, window, depth],
+                    dtype=np.int64)
 
 
 @njit(cache=True, inline="always")
 def _gemm_D_U(D, U, DU):  # pragma: no cover - compiled
-    """``DU = D @ U`` (5x5 by 5xn) rounded like OpenBLAS's dgemm: a sequential FMA chain."""
+    """``DU = D @ U`` (5x5 by 5xn), each entry a sequential FMA chain over k."""
     for k in range(5):
         for j in range(U.shape[1]):
             acc = D[k, 0] * U[0, j]
@@ -86,7 +77,7 @@ def _gemm_D_U(D, U, DU):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def _rank5_add(P, U, DU):  # pragma: no cover - compiled
-    """``P += DU^T @ U`` rounded like OpenBLAS's dgemm with beta = 1 (numpy's update)."""
+    """``P += DU^T @ U`` (Eq. (41)-(48) as a rank-5 update), each entry an FMA chain."""
     n = P.shape[0]
     for i in range(n):
         d0, d1, d2, d3, d4 = DU[0, i], DU[1, i], DU[2, i], DU[3, i], DU[4, i]
@@ -110,7 +101,7 @@ def _v2(a, o, r, c):
 
 
 @njit(cache=True, inline="always")
-def _slide(P, U, D, DU, tmp, kz, z1, s, b, c_Q, loops):  # pragma: no cover - compiled
+def _slide(P, U, D, DU, kz, z1, s, b, c_Q):  # pragma: no cover - compiled
     """OnlineLSSVR._slide, operation for operation (derivation in planners._svr_math)."""
     n = b + 1
     z2 = 1.0 / (1.0 + c_Q - np.dot(kz, z1))                 # Eq. (44)
@@ -162,15 +153,8 @@ def _slide(P, U, D, DU, tmp, kz, z1, s, b, c_Q, loops):  # pragma: no cover - co
     D[3, 3] = d33
     D[3, 4] = D[4, 3] = d34
     D[4, 4] = d44
-    if loops:                                                # P += U^T D U: rank 5
-        _gemm_D_U(D, U, DU)
-        _rank5_add(P, U, DU)
-        return
-    np.dot(D, U, DU)
-    np.dot(DU.T, U, tmp)
-    for i in range(n):
-        for k in range(n):
-            P[i, k] = P[i, k] + tmp[i, k]
+    _gemm_D_U(D, U, DU)                                      # P += U^T D U: rank 5
+    _rank5_add(P, U, DU)
 
 
 #: one signature, compiled (or loaded from the cache) when this module is imported; inputs
@@ -187,7 +171,7 @@ def steady_step(a, lay, q, z_delta, xi, t, n_added, cur):  # pragma: no cover - 
     samples added to the window so far; ``cur``: which row of ``pl.bufs`` holds
     ``[r2_j, r2_dot_j]``. Writes gamma_j into that row, ``[r2, r2_dot]_(j+1)`` into the other,
     y of the previous sample into its slot of Y, and slides Pi^-1. The caller does the
-    integer bookkeeping (the same as :meth:`SVRMotionPlanner._steady_step`).
+    integer bookkeeping (:meth:`SVRMotionPlanner._steady_compiled`).
     Returns 0, or 1 (and changes nothing) if an input does not have n_q entries.
     """
     nq, m, W, L = lay[_N], lay[_N + 1], lay[_N + 2], lay[_N + 3]
@@ -213,8 +197,7 @@ def steady_step(a, lay, q, z_delta, xi, t, n_added, cur):  # pragma: no cover - 
     kz = _v1(a, lay[16], n)
     q3 = _v2(a, lay[17], 3, nq)
     xic = _v1(a, lay[18], nq)
-    tmp = _v2(a, lay[19], n, n)
-    c_Q = a[lay[20]]
+    c_Q = a[lay[19]]
     st = bufs[cur]
     gamma = st[2 * nq:]
     # LagHistory.push: x_(t+1) = [q_bar_j, r2_j] at rows p and p + L
@@ -254,49 +237,6 @@ def steady_step(a, lay, q, z_delta, xi, t, n_added, cur):  # pragma: no cover - 
     np.dot(z1[:W], Y, gamma)                                 # (2), (4) Eq. (36), (39)
     for i in range(nq):
         gamma[i] = gamma[i] + cpxi[i]
-    _slide(P, U, D, DU, tmp, kz, z1, r, b, c_Q, lay[_N + 4])  # (5) Eq. (41)-(48)
+    _slide(P, U, D, DU, kz, z1, r, b, c_Q)                   # (5) Eq. (41)-(48)
     np.dot(A, st, bufs[1 - cur, :2 * nq])                    # Eq. (21)
     return 0
-
-
-@njit(cache=True)
-def _products_loops(D, U, DU, P):  # pragma: no cover - compiled
-    _gemm_D_U(D, U, DU)
-    _rank5_add(P, U, DU)
-
-
-@cache
-def gemm_loops_match_blas() -> bool:
-    """Whether the FMA loops round the two products of the update exactly as the BLAS that
-    numpy and scipy use (checked once on random data of several sizes).
-
-    True for OpenBLAS's FMA kernels (Haswell, Zen, SkylakeX); where it is False the kernel
-    calls BLAS for them instead (about 5 us slower at m = mu = 50).
-    """
-    from scipy.linalg import blas
-
-    rng = np.random.default_rng(12345)
-    for n in (3, 8, 27, 52, 101):
-        D, U = rng.standard_normal((5, 5)), rng.standard_normal((5, n))
-        P_loops = rng.standard_normal((n, n))
-        P_blas = P_loops.copy()
-        DU = np.empty((5, n))
-        _products_loops(D, U, DU, P_loops)
-        blas.dgemm(1.0, U.T, DU.T, 1.0, P_blas.T, trans_b=1, overwrite_c=1)   # as numpy's step
-        if not (np.array_equal(D.dot(U), DU) and np.array_equal(P_blas, P_loops)):
-            return False
-    return True
-
-
-@njit(cache=True)
-def _exp_numba(x, out):  # pragma: no cover - compiled
-    for i in range(x.size):
-        out[i] = np.exp(x[i])
-
-
-def exp_matches_numpy(n: int = 20000, seed: int = 0) -> bool:
-    """Whether numba's exp (libm) equals numpy's on kernel-like arguments (-20 .. 0)."""
-    x = -np.random.default_rng(seed).uniform(0.0, 20.0, n)
-    out = np.empty(n)
-    _exp_numba(x, out)
-    return bool(np.array_equal(out, np.exp(x)))

@@ -74,16 +74,21 @@ time until mu + 1 new samples have entered). In ``mode = "impedance"`` (Fig. 3a-
 
 Backends
 --------
-``backend="numba"`` (the default ``"auto"`` when numba imports) runs the steady-state step -
-window full of consecutive samples, learning, no refine - as one compiled call,
-:func:`planners._svr_numba.steady_step`, on the same arrays (one :class:`Arena`). It gives the
-numpy step's numbers bit for bit (see that module) at ~10 us instead of ~47 us per step
-(m = mu = 50; ``benchmarks/bench_svr_planner.py``). Start-up, stopped updates, the mu + 2
-steps after a resume and the refine option stay in numpy. The first import compiles the step
-(~6-8 s once, then cached in ``planners/__pycache__``; a fresh process loads it in ~0.3-1 s,
-numba's import included); it happens when the first numba planner of a process is
-constructed, so no step of a run pays for it. Copies and pickles of a planner (deepcopy,
-Dask) are rebuilt from the constructor arguments plus the state (see ``__reduce__``).
+There is one step (:meth:`SVRMotionPlanner.step`, numpy). ``backend="numba"`` (the default
+``"auto"`` when numba imports) does the arithmetic of the steady-state case - window full of
+consecutive samples, learning, no refine - as one compiled call,
+:func:`planners._svr_numba.steady_step`, on the same arrays (one :class:`Arena`); the lag
+history and the regressor then do their own bookkeeping (:meth:`LagHistory.advance`,
+:meth:`OnlineLSSVR.slide`) as in the numpy step, and so does the planner (``_added``). It
+agrees with numpy to rounding, which the window's conditioning amplifies (see that module),
+at ~10 us instead of ~47 us per step (m = mu = 50; ``benchmarks/bench_svr_planner.py``).
+Start-up, stopped updates, the mu + 2 steps after a resume and the refine option stay in
+numpy. The first import compiles the step (~6-8 s once, then cached in
+``planners/__pycache__``; a fresh process loads it in ~0.3-1 s, numba's import included); it
+happens when the first numba planner of a process is constructed (``Master.build``, never
+``validate``), so no step of a run pays for it. Copies and pickles of a planner (deepcopy,
+Dask) are rebuilt from the constructor arguments plus the state (see ``__reduce__``: the
+arrays are views into one arena, which a plain copy would split).
 """
 
 from __future__ import annotations
@@ -98,6 +103,7 @@ from pydantic import Field, field_validator, model_validator
 
 from cosim import kernels
 from cosim.block import Block, BlockParams, Input, Output, matrix, tunable
+from cosim.kernels import CompiledBackend
 from planners._svr_math import Arena, LagHistory, OnlineLSSVR, rbf_sqdist_matrix
 
 __all__ = ["SVRMotionPlanner", "SVRPlanner", "numba_available"]
@@ -122,15 +128,11 @@ def numba_available() -> bool:
     return kernels.load_kernels(_KERNELS, _warm_up) is not None
 
 
-def _resolve_backend(backend: str) -> ModuleType | None:
-    return kernels.resolve_backend(backend, _KERNELS, "SVRMotionPlanner", prepare=_warm_up)
-
-
 # ufuncs called with a positional ``out`` in the hot path (measurably cheaper than keywords)
 _add, _subtract, _exp = np.add, np.subtract, np.exp
 
 
-class SVRMotionPlanner:
+class SVRMotionPlanner(CompiledBackend):
     """The planner of Eq. (20)-(48) on plain arrays: one :meth:`step` per sample.
 
     Parameters
@@ -141,12 +143,16 @@ class SVRMotionPlanner:
     C_p: impedance matrix (Eq. (29)), n_q x n_q, symmetric positive definite.
     c_s_hz: sampling rate of the planner (Eq. (20)), > 0.
     refine_every: 0 (the paper) or N > 0: a Newton-Schulz clean-up of Pi^-1 every N updates.
-    backend: "numba" runs the steady-state step (window full of consecutive samples, learning)
-    as one compiled call (:mod:`planners._svr_numba`, the same numbers as numpy bit for bit);
-    "numpy" keeps the numpy step, the reference; "auto" takes numba when it imports, else numpy
-    (logged once). All other steps (start-up, stop, resume, refine) are numpy in both. The
-    resolved choice is :attr:`backend`. With numba, q, z_delta and xi must be float64 arrays.
+    backend: "numba" does the arithmetic of the steady-state step (window full of consecutive
+    samples, learning) in one compiled call (:mod:`planners._svr_numba`, equal to numpy to
+    rounding); "numpy" keeps the numpy step, the reference; "auto" takes numba when it imports,
+    else numpy (logged once). All other steps (start-up, stop, resume, refine) are numpy in
+    both. The resolved choice is :attr:`backend`. With numba, q, z_delta and xi must be
+    float64 arrays.
     """
+
+    KERNELS = _KERNELS
+    KERNEL_PREPARE = staticmethod(_warm_up)
 
     def __init__(self, n_q: int, m: int, mu: int, c_Q: float, c_K: float, C_p: np.ndarray,
                  c_s_hz: float, refine_every: int = 0, backend: Backend = "auto"):
@@ -166,8 +172,7 @@ class SVRMotionPlanner:
         self.C_p = C_p.copy()
         self.refine_every = int(refine_every)
         self._init_args = (n_q, m, mu, c_Q, c_K, C_p.copy(), c_s_hz, refine_every, backend)
-        nb = _resolve_backend(backend)
-        self.backend: str = "numpy" if nb is None else "numba"
+        nb = self.use_backend(backend, "SVRMotionPlanner")
         W, nq = self.W, self.n_q
         depth = self.m + W + 1
         self._neg_inv_cK2 = -1.0 / self.c_K ** 2
@@ -211,7 +216,6 @@ class SVRMotionPlanner:
         self._S_hi = [S[W - r:] for r in range(W)]
         self._kz_hi = [self._kz[r:W] for r in range(W)]
         self._kz_lo = [self._kz[:r] for r in range(W)]
-        self._z1_W = self._z1[:W]
         self._usup = np.zeros((W, 2 * nq * (self.m + 1)))   # support inputs, when needed
         self._ubuf = np.zeros_like(self._usup)
         self._frozen_tb: np.ndarray | None = None
@@ -294,28 +298,32 @@ class SVRMotionPlanner:
         Returns ``[r2_j, r2_dot_j, gamma_j]`` (a view, valid until the next step).
         """
         j, cur = self.k, self._cur
-        steady = (learn and self._last_add == j - 1 and self._run >= self.W
-                  and self._frozen_tb is None and not self.refine_every)
-        # the compiled step needs the lag sums of the previous sample (not so after a resume)
-        if steady and self._kernel is not None and self.hist.sums_time == self.hist.t:
-            return self._steady_numba(j, cur, q, z_delta, xi)
         st = self._bufs[cur]
-        if j == 0:
-            st[: self.n_q] = q
-            st[self.n_q:] = 0.0
-        self.hist.push(q, self._r_of[cur])
-        self.C_p.dot(xi, self._cpxi)
-        gamma = self._g_of[cur]
-        if steady:
-            self._steady_step(j, z_delta, gamma)
-        elif self.svr_enabled:
-            self._svr_step(j, z_delta, learn, gamma)
+        if self._kernel is not None and self._steady(j, learn):
+            self._steady_compiled(j, cur, q, z_delta, xi)
         else:
-            gamma[:] = self._cpxi                          # impedance only (Fig. 3a-b)
-        self._cur = cur = 1 - cur
-        self._A.dot(st, self._next[cur])                   # Eq. (21)
+            if j == 0:
+                st[: self.n_q] = q
+                st[self.n_q:] = 0.0
+            self.hist.push(q, self._r_of[cur])
+            self.C_p.dot(xi, self._cpxi)
+            gamma = self._g_of[cur]
+            if self.svr_enabled:
+                self._svr_step(j, z_delta, learn, gamma)
+            else:
+                gamma[:] = self._cpxi                      # impedance only (Fig. 3a-b)
+            self._A.dot(st, self._next[1 - cur])           # Eq. (21)
+        self._cur = 1 - cur
         self.k = j + 1
         return st
+
+    def _steady(self, j: int, learn: bool) -> bool:
+        """The window is full of consecutive samples, learning goes on, no refine, and the lag
+        sums are those of the previous sample (not so right after a resume): the case the
+        compiled step covers."""
+        return (learn and self._last_add == j - 1 and self._run >= self.W
+                and self._frozen_tb is None and not self.refine_every
+                and self.hist.sums_time == self.hist.t)
 
     def _svr_step(self, j: int, z_delta: np.ndarray, learn: bool, gamma: np.ndarray) -> None:
         svr = self.svr
@@ -348,34 +356,11 @@ class SVRMotionPlanner:
         if can_add:                                          # step (5), Eq. (41)-(48)
             self._add(j, fast)
 
-    def _steady_step(self, j: int, z_delta: np.ndarray, gamma: np.ndarray) -> None:
-        """Steps (1)-(5) when the window is full of consecutive samples and learning: the same
-        operations as the general path below, inlined (this is the step that runs at 250 Hz)."""
-        svr, hist, cpxi, slot = self.svr, self.hist, self._cpxi, self._pending
-        y = svr.Y[slot]                                          # (1) Eq. (26), (31)
-        self._stencil.dot(hist._q3[hist._p], y)
-        _add(y, z_delta, y)
-        _subtract(y, cpxi, y)
-        self._y_slot = slot
-        hist.update_sums()                                       # (3) Eq. (38), (40)
-        r = svr.n_added % self.W
-        _exp(self._S_lo[r], self._kz_hi[r])
-        if r:
-            _exp(self._S_hi[r], self._kz_lo[r])
-        z1 = self._z1
-        svr.P.dot(self._kz, z1)                                  # Eq. (44)
-        self._z1_W.dot(svr.Y, gamma)                             # (2), (4) Eq. (36), (39)
-        _add(gamma, cpxi, gamma)
-        self._pending = svr.slide(self._kz, j)                   # (5) Eq. (41)-(48)
-        self._run += 1
-        self._last_add = j
-        self.n_updates += 1
-        self._usup_valid = False
-
-    def _steady_numba(self, j: int, cur: int, q: np.ndarray, z_delta: np.ndarray,
-                      xi: np.ndarray) -> np.ndarray:
-        """:meth:`step` + :meth:`_steady_step` with the arithmetic in one compiled call
-        (:func:`planners._svr_numba.steady_step`); here only the integer bookkeeping."""
+    def _steady_compiled(self, j: int, cur: int, q: np.ndarray, z_delta: np.ndarray,
+                         xi: np.ndarray) -> None:
+        """Steps (1)-(5) and Eq. (21) of a steady step in one compiled call
+        (:func:`planners._svr_numba.steady_step`); then the same bookkeeping as
+        :meth:`_svr_step`, by the history, the regressor and :meth:`_added`."""
         hist, svr = self.hist, self.svr
         try:
             bad = self._kernel(self.arena.buf, self._layout, q, z_delta, xi, hist.t,
@@ -385,22 +370,9 @@ class SVRMotionPlanner:
         if bad:
             raise ValueError(f"SVRMotionPlanner.step: q, z_delta and xi must have n_q = "
                              f"{self.n_q} entries, found {len(q)}, {len(z_delta)}, {len(xi)}")
-        t = hist.t = hist.t + 1                  # LagHistory.push, update_sums
-        hist._p = t % hist.L
-        hist.sums_time = t
-        s = svr.n_added % self.W                 # OnlineLSSVR.slide
-        svr._last_s = s
-        svr.n_added += 1
-        svr.slot_time[s] = j
-        self._y_slot = self._pending             # as in _steady_step
-        self._pending = s
-        self._run += 1
-        self._last_add = j
-        self.n_updates += 1
-        self._usup_valid = False
-        self._cur = 1 - cur
-        self.k = j + 1
-        return self._bufs[cur]
+        hist.advance(sums=True)                  # the sample and its lag sums are written
+        self._y_slot = self._pending             # step (1): y of the pending sample
+        self._added(svr.slide(None, j, computed=True), j, fast=True)
 
     @staticmethod
     def _bad_types(*arrays: object) -> str:
@@ -415,19 +387,18 @@ class SVRMotionPlanner:
         u_(j-1), u_(j-2), ... (consecutive), else by explicit differences to the stored inputs."""
         W, kz = self.W, self._kz
         if fast:
-            self.hist.update_sums()
-            S = self.hist.S                                  # -|u_j - u_(j-tau)|^2 / c_K^2
+            self.hist.update_sums()                          # -|u_j - u_(j-tau)|^2 / c_K^2
             r = self.svr.n_added % W                         # column c -> slot (c + r) % W
-            _exp(S[: W - r], kz[r:W])
+            _exp(self._S_lo[r], self._kz_hi[r])
             if r:
-                _exp(S[W - r:], kz[:r])
+                _exp(self._S_hi[r], self._kz_lo[r])
             return
         if not self._usup_valid:
             self._materialize_support()
         np.subtract(self._usup, self.hist.u(j), out=self._ubuf)
         np.einsum("ij,ij->i", self._ubuf, self._ubuf, out=self._arg)
         self._arg *= self._neg_inv_cK2
-        np.exp(self._arg, out=kz[:W])
+        _exp(self._arg, kz[:W])
 
     def _materialize_support(self) -> None:
         for s, t in enumerate(self.svr.slot_time):
@@ -443,10 +414,13 @@ class SVRMotionPlanner:
         self._frozen_tb = np.vstack([theta, b])
 
     def _add(self, j: int, fast: bool) -> None:
-        svr = self.svr
-        if svr.n_active == 0:
+        if self.svr.n_active == 0:
             self._z1[:] = 0.0
-        slot = svr.add(self._kz, self._z1, j)
+        self._added(self.svr.add(self._kz, self._z1, j), j, fast)
+
+    def _added(self, slot: int, j: int, fast: bool) -> None:
+        """Bookkeeping after sample j entered ``slot`` (both backends): the run of consecutive
+        samples, the pending target, the support inputs, the optional refine."""
         self._run = self._run + 1 if self._last_add == j - 1 else 1
         self._last_add = j
         self._pending = slot
@@ -455,7 +429,7 @@ class SVRMotionPlanner:
             self._usup_valid = False
         else:
             self._usup[slot] = self.hist.u(j)
-        if self.refine_every and svr.full and self.n_updates % self.refine_every == 0:
+        if self.refine_every and self.svr.full and self.n_updates % self.refine_every == 0:
             self._refine()
 
     def _refine(self) -> None:

@@ -1,10 +1,11 @@
 """The numba step of EKFKinematics (controllers/_ekf_numba.py) against the numpy step of
 KinematicKF, the reference that test_ekf_kinematics.py checks against a plain Kalman filter
 and the DARE. Same noisy measurements into both; the estimates, covariances, the sample at
-which the gain freezes and the frozen gain must agree. In the rounding mode chosen by
-numpy_rounding_mode they are bitwise equal (measured on AMD EPYC / OpenBLAS: modes 1 and 2
-are); in the plain mode (0) to 1e-12 before the freeze, the gain's fixed point being found up
-to a few samples apart."""
+which the gain freezes and the frozen gain must agree to rounding: 1e-12 of each output's
+scale while the gain varies; the gain's floating-point fixed point may be found a few samples
+apart by two roundings (<= 20 asked), the frozen gains then agree to 1e-12 and the outputs to
+1e-10 (see the kernel module). Where OpenBLAS's kernels are FMA chains, as on the development
+machines, the two are bitwise equal, which the tolerances include."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 from controllers._common import ControllerConfigError
-from controllers.ekf import EKFKinematics, numpy_rounding_mode
+from controllers.ekf import EKFKinematics
 from cosim import kernels
 from cosim.errors import BlockError
 
@@ -26,11 +27,9 @@ def measurements(n: int, n_q: int, seed: int, std: float = 0.01) -> np.ndarray:
     return 0.4 * np.sin(2 * np.pi * f * t[:, None]) + std * rng.standard_normal((n, n_q))
 
 
-def run_pair(params: dict, y: np.ndarray, mode: int | None = None):
+def run_pair(params: dict, y: np.ndarray):
     blocks = [EKFKinematics({**params, "backend": b}) for b in ("numpy", "numba")]
     assert [b.backend for b in blocks] == ["numpy", "numba"]
-    if mode is not None:
-        blocks[1]._mode = mode
     outs = np.zeros((2, len(y), 3, y.shape[1]))
     for b, out in zip(blocks, outs):
         b.reset()
@@ -54,51 +53,59 @@ CASES = {
 }
 
 
+def assert_agree_to_rounding(ref, fast, outs):
+    """1e-12 of the scale before the (earlier) freeze, 1e-10 after; freeze samples <= 20
+    apart; frozen gains to 1e-12."""
+    scale = np.max(np.abs(outs[0]), axis=(0, 2))
+    frozen = [b.kf.frozen_at for b in (ref, fast)]
+    assert (frozen[0] is None) == (frozen[1] is None)
+    k = len(outs[0]) if frozen[0] is None else min(frozen) + 1
+    err = np.abs(outs[1] - outs[0])
+    assert np.all(np.max(err[:k], axis=(0, 2)) <= 1e-12 * scale)
+    if frozen[0] is not None:
+        assert abs(frozen[0] - frozen[1]) <= 20
+        assert np.all(np.max(err[k:], axis=(0, 2)) <= 1e-10 * scale)
+        np.testing.assert_allclose(fast.kf.K_ss, ref.kf.K_ss, rtol=1e-12)
+
+
 @pytest.mark.parametrize("name", CASES)
-def test_numba_equals_numpy_in_the_chosen_rounding_mode(name):
+def test_numba_equals_numpy_to_rounding(name):
     params = CASES[name]
     n_q = params.get("n_q", 2)
     (ref, fast), outs = run_pair(params, measurements(3000, n_q, seed=1))
-    mode = numpy_rounding_mode(params.get("motion_model", "constant_acceleration"), n_q)
-    assert fast._mode == mode
-    if mode == 0:                          # no bitwise mode on this machine: rounding level
-        scale = np.max(np.abs(outs[0]), axis=(0, 2))
-        assert np.all(np.max(np.abs(outs[1] - outs[0]), axis=(0, 2)) <= 1e-12 * scale)
-        return
-    np.testing.assert_array_equal(outs[1], outs[0])
-    np.testing.assert_array_equal(fast.kf.P, ref.kf.P)
-    assert fast.kf.frozen_at == ref.kf.frozen_at
-    if ref.kf.K_ss is None:
-        assert fast.kf.K_ss is None
-    else:
-        np.testing.assert_array_equal(fast.kf.K_ss, ref.kf.K_ss)
+    assert_agree_to_rounding(ref, fast, outs)
+    scale = np.max(np.abs(ref.kf.P))
+    assert np.max(np.abs(fast.kf.P - ref.kf.P)) <= 1e-10 * scale
+    if name == "steady_state":
+        np.testing.assert_array_equal(fast.kf.K_ss, ref.kf.K_ss)      # the same given gain
     if name in ("fig8", "default", "two_tunings", "one_joint", "constant_velocity"):
         assert ref.kf.frozen_at is not None and ref.kf.frozen_at < 2000
 
 
-def test_plain_loops_equal_numpy_to_rounding_until_the_gain_freezes():
-    """Mode 0 (what runs where neither FMA order matches BLAS): 1e-12 relative while the gain
-    varies; afterwards the gain freezes within a few samples of numpy's and the frozen gains
-    agree to 1e-12."""
+def test_the_tolerance_catches_a_wrong_step():
+    # the oracle above fails for a step that differs by more than rounding: a gain off by
+    # 1e-9 relative in one joint
     y = measurements(3000, 2, seed=2)
-    (ref, fast), outs = run_pair({}, y, mode=0)
-    k_freeze = min(ref.kf.frozen_at, fast.kf.frozen_at)
-    assert abs(ref.kf.frozen_at - fast.kf.frozen_at) <= 20
-    before = outs[:, :k_freeze]
-    scale = np.max(np.abs(before[0]), axis=(0, 2))
-    assert np.all(np.max(np.abs(before[1] - before[0]), axis=(0, 2)) <= 1e-12 * scale)
-    np.testing.assert_allclose(fast.kf.K_ss, ref.kf.K_ss, rtol=1e-12)
+    (ref, fast), outs = run_pair({}, y)
+    fast.reset()
+    fast.kf.Q = fast.kf.Q * (1 + 1e-9)
+    for k, yk in enumerate(y):
+        fast.y.v[:] = yk
+        fast.step(k * H_S)
+        outs[1, k] = fast.q_hat.v, fast.qd_hat.v, fast.qdd_hat.v
+    with pytest.raises(AssertionError):
+        assert_agree_to_rounding(ref, fast, outs)
 
 
 def test_switching_backends_mid_run_continues_the_same_filter():
     """Both steps keep their state in the same attributes: numpy, then numba, then numpy
-    again equals numpy throughout (bitwise in a bitwise mode, else to 1e-12)."""
+    again equals numpy throughout, to rounding."""
     y = measurements(1500, 2, seed=3)
     ref = EKFKinematics({"backend": "numpy"})
     mixed = EKFKinematics({"backend": "numba"})
     for b in (ref, mixed):
         b.reset()
-    nb, mode = mixed._nb, mixed._mode
+    nb = mixed._nb
     worst = 0.0
     for k, yk in enumerate(y):
         ref.y.v[:] = mixed.y.v[:] = yk
@@ -107,7 +114,7 @@ def test_switching_backends_mid_run_continues_the_same_filter():
         mixed.step(k * H_S)
         worst = max(worst, float(np.max(np.abs(mixed.qd_hat.v - ref.qd_hat.v))))
     assert ref.kf.frozen_at is not None and 300 < ref.kf.frozen_at < 900
-    assert worst == 0.0 if mode else worst <= 1e-12 * np.max(np.abs(ref.qd_hat.v))
+    assert worst <= 1e-10 * np.max(np.abs(ref.qd_hat.v))
 
 
 def test_non_finite_measurement_is_refused_and_changes_nothing():
@@ -159,9 +166,9 @@ import sys, logging
 logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
 sys.modules["numba"] = None
 from controllers.adaptive import AdaptiveController
-from controllers.ekf import EKFKinematics, numpy_rounding_mode
+from controllers.ekf import EKFKinematics
 blocks = [AdaptiveController(), AdaptiveController(), EKFKinematics(), EKFKinematics()]
-print([b.backend for b in blocks], numpy_rounding_mode("constant_acceleration", 2))
+print([b.backend for b in blocks])
 blocks[2].reset()
 blocks[2].step(0.0)
 blocks[0].step(0.0)
@@ -169,7 +176,7 @@ print(blocks[0].tau.v.tolist() != [0.0, 0.0])
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=Path(__file__).parents[2])
-    assert out.stdout.splitlines() == ["['numpy', 'numpy', 'numpy', 'numpy'] 0", "True"]
+    assert out.stdout.splitlines() == ["['numpy', 'numpy', 'numpy', 'numpy']", "True"]
     warned = [ln for ln in out.stderr.splitlines()
               if ln.startswith("cosim.kernels:") and "numba does not import" in ln
               and "WristModel" not in ln]
