@@ -221,3 +221,23 @@ def test_strongly_connected_matches_scipy():
         want = sorted(sorted(f"v{i}" for i in np.flatnonzero(labels == lab))
                       for lab in np.unique(labels))
         assert sorted(sorted(c) for c in strongly_connected(edges)) == want, trial
+
+
+def test_the_readme_block_example_works():
+    text = (HERE.parents[1] / "README.md").read_text()
+    guide = text[text.index("## Writing a block"):]
+    start = guide.index("```python") + len("```python")
+    code = guide[start:guide.index("```", start)]
+    ns: dict = {}
+    exec(compile(code, "README.md", "exec"), ns)
+    Gain = ns["Gain"]
+    assert Gain.Params.tunable_fields() == ("k",)
+    assert [(s.name, s.size, s.unit) for s in Gain.declared_ports(Gain.Params(n=3))] == [
+        ("u", 3, "rad"), ("y", 3, "rad")]
+    g = Gain({"k": 2.0})
+    g.u.v[:] = [1.0, -2.0]
+    g.step(0.0)
+    np.testing.assert_array_equal(g.y.v, [2.0, -4.0])
+    g.set_parameter("k", 3.0)
+    g.step(0.004)
+    np.testing.assert_array_equal(g.y.v, [3.0, -6.0])
