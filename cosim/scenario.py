@@ -329,7 +329,7 @@ def apply_overrides(data: dict, where: dict, overrides: list[str]) -> None:
                 if not isinstance(target, dict):
                     raise ScenarioError(Problem("--set", None, key, f"'{p}' is not a mapping"))
             target[parts[-1]] = value
-            where[tuple(parts)] = ("--set", None)
+            _relocate(where, tuple(parts))
             continue
         comp, rest = parts[0], ".".join(parts[1:])
         comps = data.get("components") or {}
@@ -342,10 +342,17 @@ def apply_overrides(data: dict, where: dict, overrides: list[str]) -> None:
             raise ScenarioError(Problem("--set", None, key, f"no component '{comp}'{hint}"))
         if rest in fields:
             comps[comp][rest] = value
-            where[("components", comp, rest)] = ("--set", None)
+            _relocate(where, ("components", comp, rest))
         else:
             comps[comp].setdefault("parameters", {})[rest] = value
-            where[("components", comp, "parameters", rest)] = ("--set", None)
+            _relocate(where, ("components", comp, "parameters", rest))
+
+
+def _relocate(where: dict, path: tuple) -> None:
+    """A value replaced by ``--set``: it and everything inside it now come from ``--set``."""
+    for key in [k for k in where if k[:len(path)] == path]:
+        del where[key]
+    where[path] = ("--set", None)
 
 
 def load_located(source: str | Path | dict, overrides: list[str] | None = None) -> Located:

@@ -241,3 +241,16 @@ def test_the_readme_block_example_works():
     g.set_parameter("k", 3.0)
     g.step(0.004)
     np.testing.assert_array_equal(g.y.v, [3.0, -6.0])
+
+
+def test_a_value_replaced_by_set_is_located_at_set(tmp_path):
+    p = write(tmp_path, """\
+        name: t
+        duration: 1
+        components:
+          planner: {block: planners.svr.SVRPlanner}
+        events:
+          - {at: 0.5, set: {planner.update: false}}
+        """)
+    (pr,) = problems(p, ["events=[{at: 0.1, set: {planner.m: 10}}]"])
+    assert (pr.file, pr.line, pr.field) == ("--set", None, "events.0.set.planner.m")
