@@ -54,7 +54,8 @@ C_DIR = Path(__file__).resolve().parent / "c"
 INCLUDE_DIR = C_DIR / "include"
 #: C helpers every FMU needs, then the extra helpers of each model
 COMMON_C = ("util", "access", "glue_core")
-MODEL_DEPS = {"sensor_filter": ("butter",), "tremor": ("qp",), "human": ("qp", "table")}
+MODEL_DEPS = {"sensor_filter": ("butter",), "tremor": ("qp",),
+              "human": ("qp", "table", "reach")}
 GLUE = {"2.0": "fmi2_glue", "3.0": "fmi3_glue"}
 FMI_HEADERS = {
     "2.0": ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),

@@ -223,21 +223,36 @@ def _example_table(n: int) -> dict[str, str]:
     return {"intention_example.csv": "\n".join(lines) + "\n"}
 
 
+#: paper B's reach to the mouth (PAPER_B.md 4.2): peaks of J1, J2, J4 from rest, in degrees
+REACH_PEAKS_DEG = (25.0, 50.0, 100.0)
+
+
+def _reach_peaks(n: int) -> list[float]:
+    """Default reach peaks: paper B's J1, J2, J4 on the first three channels, 0 on the rest."""
+    return [math.radians(REACH_PEAKS_DEG[c]) if c < len(REACH_PEAKS_DEG) else 0.0
+            for c in range(n)]
+
+
 HUMAN = FMUSpec(
     name="human",
     c_file="human.c",
     resources=_example_table,
     description=(
         "exocosim human (the wearer): per channel an intention r1 (a seeded quasi-periodic "
-        "signal, a sum of sinusoids in f_lo_hz..f_hi_hz with offset and amplitude, or a CSV "
-        "table interpolated linearly) and a joint torque tau toward it: the PID of Eq. (7) of "
-        "Wang & Barry (PD when ki = 0) or an impedance law, saturated at tau_max_nm; an "
-        "impaired mode adds damping and a limited range. Inputs are the true wrist state q, "
-        "qd. Timing: doStep(t, h) uses q(t), qd(t) set before it; afterwards r1, r1d are the "
-        "intention at t + h and tau the torque at t + h as far as the FMU knows it: the state "
-        "predicted with the known velocity, q(t) + h qd(t), and the integral of the error "
-        "updated exactly over the step (q first-order hold; r1 integrated in closed form). "
-        "Correct for any step size, e.g. the 4 ms of paper A. r1 is for evaluation only."),
+        "signal, a sum of sinusoids in f_lo_hz..f_hi_hz with offset and amplitude; a CSV "
+        "table interpolated linearly; or a repeated minimum-jerk reach from reach_rest to "
+        "reach_peak and back) and a joint torque tau toward the target r_target: the PID of "
+        "Eq. (7) of Wang & Barry (PD when ki = 0) or an impedance law with per-channel "
+        "stiffness and damping, saturated at tau_max_nm. r_target = r1 for a healthy wearer; "
+        "the impaired mode deviates it from r1 (amplitude scale, offset, time stretch), clips "
+        "it to a limited range and adds damping. Over the hold window [hold_start_s, "
+        "hold_end_s) the channels marked hold are held stiffly where they were when the hold "
+        "began. Inputs are the true joint state q, qd. Timing: doStep(t, h) uses q(t), qd(t) "
+        "set before it; afterwards r1, r1d, r_target, r_target_d are the values at t + h and "
+        "tau the torque at t + h as far as the FMU knows it: the state predicted with the "
+        "known velocity, q(t) + h qd(t), and the integral of the error updated exactly over "
+        "the step (q first-order hold; the target integrated in closed form). Correct for any "
+        "step size, e.g. the 4 ms of paper A. r1 is for evaluation only."),
     variables=(
         Var("q", "Real", "input", "continuous", "true joint angle", start=0.0, unit="rad",
             size="n"),
@@ -246,16 +261,26 @@ HUMAN = FMUSpec(
         Var("tau", "Real", "output", "continuous", "human joint torque u1", unit="N.m",
             size="n"),
         Var("r1", "Real", "output", "continuous",
-            "intention (evaluation only: no exoskeleton block may read it)", unit="rad",
-            size="n"),
+            "healthy intention (evaluation only: no exoskeleton block may read it)",
+            unit="rad", size="n"),
         Var("r1d", "Real", "output", "continuous", "time derivative of the intention",
             unit="rad/s", size="n"),
+        Var("r_target", "Real", "output", "continuous",
+            "what the wearer tracks: r1 when healthy; in impaired mode r1 deviated "
+            "(impaired_scale, impaired_offset, impaired_time_stretch) and clipped to "
+            "[range_lo, range_hi] (evaluation only)", unit="rad", size="n"),
+        Var("r_target_d", "Real", "output", "continuous",
+            "time derivative of r_target (0 while clipped)", unit="rad/s", size="n"),
         Var("e_int", "Real", "local", "continuous",
-            "integral of the tracking error q - r1 since the start, Eq. (8)", unit="rad.s",
-            size="n"),
+            "integral of the tracking error q - r_target since the start, Eq. (8); it does "
+            "not advance on a held channel during the hold", unit="rad.s", size="n"),
+        Var("q_hold", "Real", "local", "continuous",
+            "position a held channel is held at: q predicted at hold_start_s (0 before the "
+            "hold begins)", unit="rad", size="n"),
         *_common("intention"),
         Var("intention", "Integer", "parameter", "fixed",
-            "source of r1: 0 quasi-periodic band signal, 1 table_file", start=0, min=0, max=1),
+            "source of r1: 0 quasi-periodic band signal, 1 table_file, 2 minimum-jerk reach "
+            "task", start=0, min=0, max=2),
         Var("intention_components", "Integer", "parameter", "fixed",
             "number of sinusoids of the band intention", start=5, min=1, max=16),
         Var("f_lo_hz", "Real", "parameter", "fixed", "lower edge of the intention band",
@@ -271,6 +296,20 @@ HUMAN = FMUSpec(
             "CSV of the intention for intention = 1: time (s), then one column per channel "
             "(rad); relative paths are looked up in the FMU's resources first (the FMU ships "
             "intention_example.csv)", start=""),
+        Var("reach_rest", "Real", "parameter", "fixed",
+            "rest pose of the reach task (intention = 2)", start=0.0, unit="rad", size="n"),
+        Var("reach_peak", "Real", "parameter", "fixed",
+            "peak of the reach task (intention = 2); default paper B's J1, J2, J4: 25, 50, "
+            "100 deg on channels 1-3, 0 beyond", start=_reach_peaks, unit="rad", size="n"),
+        Var("reach_duration_s", "Real", "parameter", "fixed",
+            "duration T of one reach: out to reach_peak in T/2, back to reach_rest in T/2, "
+            "minimum-jerk each way", start=6.0, unit="s", min=0.0, above_min=True),
+        Var("reach_pause_s", "Real", "parameter", "fixed",
+            "time at rest between two reaches", start=0.0, unit="s", min=0.0),
+        Var("reach_repeats", "Integer", "parameter", "fixed",
+            "number of reaches (0: forever); at rest after the last", start=0, min=0),
+        Var("reach_start_s", "Real", "parameter", "fixed",
+            "start of the first reach (at rest before it)", start=0.0, unit="s"),
         Var("law", "Integer", "parameter", "fixed",
             "0: PID of Eq. (7) with kp, ki, kd; 1: impedance with stiffness and damping",
             start=0, min=0, max=1),
@@ -281,13 +320,26 @@ HUMAN = FMUSpec(
         Var("kd", "Real", "parameter", "fixed", "derivative gain c_u1D, Eq. (49c)", start=0.25,
             unit="N.m.s/rad", min=0.0),
         Var("stiffness_nm_per_rad", "Real", "parameter", "fixed",
-            "stiffness of the impedance law (law = 1)", start=1.0, unit="N.m/rad", min=0.0),
+            "stiffness of the impedance law (law = 1)", start=1.0, unit="N.m/rad", size="n",
+            min=0.0),
         Var("damping_nms_per_rad", "Real", "parameter", "fixed",
-            "damping of the impedance law (law = 1)", start=0.25, unit="N.m.s/rad", min=0.0),
+            "damping of the impedance law (law = 1)", start=0.25, unit="N.m.s/rad", size="n",
+            min=0.0),
         Var("tau_max_nm", "Real", "parameter", "fixed", "saturation of |tau|", start=10.0,
             unit="N.m", min=0.0, above_min=True),
         Var("impaired", "Boolean", "parameter", "fixed",
-            "impaired mode: extra damping and a limited range per channel", start=False),
+            "impaired mode: the target deviates from r1, extra damping and a limited range "
+            "per channel", start=False),
+        Var("impaired_scale", "Real", "parameter", "fixed",
+            "impaired mode: scale of the movement about the intention's centre (offset, "
+            "reach_rest, or the table's first row)", start=1.0, unit="1", size="n", min=0.0),
+        Var("impaired_offset", "Real", "parameter", "fixed",
+            "impaired mode: offset of the target from the scaled intention", start=0.0,
+            unit="rad", size="n"),
+        Var("impaired_time_stretch", "Real", "parameter", "fixed",
+            "impaired mode: the target runs this many times slower than r1 (from "
+            "reach_start_s for the reach task, from t = 0 otherwise)", start=1.0, unit="1",
+            min=0.0, above_min=True),
         Var("impaired_damping_nms_per_rad", "Real", "parameter", "fixed",
             "extra joint damping in impaired mode (0: joint not affected)", start=0.0,
             unit="N.m.s/rad", size="n", min=0.0),
@@ -300,6 +352,18 @@ HUMAN = FMUSpec(
         Var("range_stiffness_nm_per_rad", "Real", "parameter", "fixed",
             "stiffness of the torque pushing back outside the range in impaired mode",
             start=10.0, unit="N.m/rad", min=0.0),
+        Var("hold", "Boolean", "parameter", "fixed",
+            "the channel is held stiffly during the hold window (paper B, Fig. 9)",
+            start=False, size="n"),
+        Var("hold_start_s", "Real", "parameter", "fixed",
+            "start of the hold window [hold_start_s, hold_end_s)", start=0.0, unit="s"),
+        Var("hold_end_s", "Real", "parameter", "fixed",
+            "end of the hold window (equal to hold_start_s: no hold)", start=0.0, unit="s"),
+        Var("hold_stiffness_nm_per_rad", "Real", "parameter", "fixed",
+            "stiffness holding a held channel at q_hold", start=200.0, unit="N.m/rad",
+            min=0.0),
+        Var("hold_damping_nms_per_rad", "Real", "parameter", "fixed",
+            "damping of a held channel", start=5.0, unit="N.m.s/rad", min=0.0),
     ),
 )
 

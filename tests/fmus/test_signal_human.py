@@ -68,7 +68,9 @@ def reference_human(intent: TableIntention, q: np.ndarray, qd: np.ndarray, h: fl
         if p.get("law", 0) == 0:
             tau = -(p["ki"] * e_int + p["kp"] * (q1 - r) + p["kd"] * (qd[k] - rd))  # Eq. (7)
         else:
-            tau = -(p["stiffness_nm_per_rad"] * (q1 - r) + p["damping_nms_per_rad"] * (qd[k] - rd))
+            stiff = np.array([p[f"stiffness_nm_per_rad[{c}]"] for c in (1, 2)])
+            damp = np.array([p[f"damping_nms_per_rad[{c}]"] for c in (1, 2)])
+            tau = -(stiff * (q1 - r) + damp * (qd[k] - rd))
         taus.append(np.clip(tau, -p["tau_max_nm"], p["tau_max_nm"]))
         ints.append(e_int.copy())
     return np.array(taus), np.array(ints)
@@ -97,7 +99,8 @@ GAINS_49C = {"kp": 1.0, "ki": 0.0625, "kd": 0.25, "tau_max_nm": 10.0}
     GAINS_49C,                                                 # PID, Eq. (49c)
     {**GAINS_49C, "ki": 0.0},                                  # PD
     {**GAINS_49C, "kp": 4.0, "tau_max_nm": 0.3},               # saturated
-    {"law": 1, "stiffness_nm_per_rad": 2.0, "damping_nms_per_rad": 0.1, "tau_max_nm": 10.0},
+    {"law": 1, "stiffness_nm_per_rad[1]": 2.0, "stiffness_nm_per_rad[2]": 3.5,
+     "damping_nms_per_rad[1]": 0.1, "damping_nms_per_rad[2]": 0.4, "tau_max_nm": 10.0},
 ], ids=["pid", "pd", "saturated", "impedance"])
 def test_law_matches_independent_reimplementation(human, open_fmu, run_fmu, tmp_path, params):
     rng = np.random.default_rng(1)
@@ -233,15 +236,19 @@ def test_impaired_mode(human, open_fmu, run_fmu, tmp_path):
     qd = np.column_stack([np.full(steps, 0.15), np.full(steps, -0.05)])
     d = open_fmu(human)
     d.setup(p)
-    out = _run(d, run_fmu, q, qd)
+    out = _run(d, run_fmu, q, qd, outs=("tau", "r1", "r1d", "r_target", "r_target_d"))
     t1 = (np.arange(steps) + 1) * H
     intent = TableIntention(t_tab, v_tab)
     for c, (lo, hi, damp) in enumerate([(-0.3, 0.3, 0.5), (-0.5, 0.5, 0.0)]):
         raw = np.interp(t1, t_tab, v_tab[:, c])
+        slope = np.array([intent.slope(x)[c] for x in t1])
+        # r1 stays the healthy intention; the wearer tracks the clipped target
+        np.testing.assert_allclose(out["r1"][:, c], raw, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(out["r1d"][:, c], slope, rtol=0, atol=1e-12)
         r1 = np.clip(raw, lo, hi)
-        np.testing.assert_allclose(out["r1"][:, c], r1, rtol=0, atol=1e-14)
-        rd = np.array([intent.slope(x)[c] for x in t1]) * ((raw >= lo) & (raw <= hi))
-        np.testing.assert_allclose(out["r1d"][:, c], rd, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out["r_target"][:, c], r1, rtol=0, atol=1e-14)
+        rd = slope * ((raw >= lo) & (raw <= hi))
+        np.testing.assert_allclose(out["r_target_d"][:, c], rd, rtol=0, atol=1e-12)
         q1 = q[:, c] + H * qd[:, c]
         wall = np.where(q1 > hi, q1 - hi, np.where(q1 < lo, q1 - lo, 0.0))
         tau = -(p["kp"] * (q1 - r1) + p["kd"] * (qd[:, c] - rd)) - damp * qd[:, c] - 20.0 * wall
