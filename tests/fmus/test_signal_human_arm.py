@@ -189,6 +189,12 @@ IMPAIRED = {"impaired": True, "impaired_scale[1]": 0.6, "impaired_scale[3]": 0.8
             "range_lo[3]": 0.1, "range_hi[3]": 1.2, "range_stiffness_nm_per_rad": 25.0}
 
 
+def impaired_target() -> Deviated:
+    """The target of IMPAIRED on the reach of REACH."""
+    return Deviated(reach_oracle(), [0.6, 1.0, 0.8], [0.05, -0.1, 0.0], 1.3,
+                    [-2 * np.pi, -2 * np.pi, 0.1], [2 * np.pi, 2 * np.pi, 1.2])
+
+
 def test_impaired_target_deviates_from_the_healthy_intention(human3, open_fmu, run_fmu):
     h = 4e-3
     p = {**REACH, **IMPAIRED, "law": 1, "stiffness_nm_per_rad[3]": 15.0, "tau_max_nm": 100.0}
@@ -196,9 +202,7 @@ def test_impaired_target_deviates_from_the_healthy_intention(human3, open_fmu, r
     d = open_fmu(human3)
     d.setup(p)
     out = step_all(d, run_fmu, q, qd, h)
-    healthy = reach_oracle()
-    target = Deviated(healthy, [0.6, 1.0, 0.8], [0.05, -0.1, 0.0], 1.3, [-2 * np.pi,
-                      -2 * np.pi, 0.1], [2 * np.pi, 2 * np.pi, 1.2])
+    healthy, target = reach_oracle(), impaired_target()
     t1 = (np.arange(len(q)) + 1) * h
     # r1 is the healthy intention, untouched by the impairment
     np.testing.assert_allclose(out["r1"], [healthy.value(x) for x in t1], rtol=0, atol=1e-12)
@@ -407,7 +411,23 @@ def test_simulate_fmu_with_input_tables(signal_fmu, open_fmu, run_fmu, version):
         part, c = name.split("[")[0], int(name[-2]) - 1
         np.testing.assert_allclose(np.asarray(res[name])[1:], mine[part][:, c], rtol=0,
                                    atol=1e-9)
-    assert np.ptp(mine["tau"][:, 2]) > 1
+    # the oracle: impedance (defaults K = 1, D = 0.25) on the deviated target, J2's extra
+    # damping, J4's range wall, and on J4 over the window the hold law instead of all that
+    target = impaired_target()
+    q, qd = q[:steps], qd[:steps]
+    t1 = (np.arange(steps) + 1) * h
+    r = np.array([target.value(x) for x in t1])
+    rd = np.array([target.slope(x) for x in t1])
+    q1 = q + h * qd
+    wall = np.where(q1 > 1.2, q1 - 1.2, np.where(q1 < 0.1, q1 - 0.1, 0.0)) * [0, 0, 1]
+    tau = -(q1 - r + 0.25 * (qd - rd)) - np.array([0, 0.7, 0]) * qd - 25.0 * wall
+    held = (t1 >= 2.003) & (t1 < 5.003)
+    k0 = int(np.argmax(held))
+    q_hold = q[k0, 2] + (2.003 - k0 * h) * qd[k0, 2]
+    tau[held, 2] = -200.0 * (q1[held, 2] - q_hold) - 5.0 * qd[held, 2]
+    tau = np.clip(tau, -10.0, 10.0)
+    np.testing.assert_allclose(mine["tau"], tau, rtol=0, atol=1e-12)
+    assert np.any(wall[held, 2] > 0) and np.ptp(tau[:, 2]) > 1
 
 
 class ArmMotion(Block):
