@@ -93,7 +93,7 @@ class Deviated:
 def integral(oracle, a: float, b: float, channels=range(N)) -> np.ndarray:
     """int_a^b of the oracle's value per channel (adaptive quadrature, split at the breaks)."""
     pts = [p for p in oracle.breaks() if a < p < b]
-    return np.array([si.quad(lambda x: oracle.value(x)[c], a, b, points=pts or None,
+    return np.array([si.quad(lambda x, c=c: oracle.value(x)[c], a, b, points=pts or None,
                              epsabs=1e-15, epsrel=1e-15, limit=200)[0] for c in channels])
 
 
@@ -407,7 +407,7 @@ def test_simulate_fmu_with_input_tables(signal_fmu, open_fmu, run_fmu, version):
     d = open_fmu(path)
     d.setup(EVERYTHING)
     mine = step_all(d, run_fmu, q[:steps], qd[:steps], h, parts=("tau", "r1", "r_target"))
-    for i, name in enumerate(outputs):
+    for name in outputs:
         part, c = name.split("[")[0], int(name[-2]) - 1
         np.testing.assert_allclose(np.asarray(res[name])[1:], mine[part][:, c], rtol=0,
                                    atol=1e-9)
