@@ -14,10 +14,9 @@ void reach_eval(const ReachTiming *tm, double rest, double peak, double t, doubl
     double T = tm->duration_s, half = 0.5 * T, period = T + tm->pause_s;
     double u = t - tm->start_s, shape = 0.0, dshape = 0.0, area = 0.0; /* area: A(t) */
     if (u > 0.0) {
-        double k = floor(u / period);
-        u -= k * period;
-        if (u < 0.0) { u += period; k -= 1.0; }            /* rounding of u / period */
-        else if (u >= period) { u -= period; k += 1.0; }
+        double w = fmod(u, period);                        /* exact, in [0, period) */
+        double k = round((u - w) / period);                /* whole repetitions before */
+        u = w;
         if (tm->repeats > 0 && k >= (double)tm->repeats) {
             area = (double)tm->repeats * half;             /* at rest after the last */
         } else if (u < half) {                             /* out */

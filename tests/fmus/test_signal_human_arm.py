@@ -371,6 +371,24 @@ def test_bad_parameter_is_named(human3, open_fmu, params, expected):
     assert expected in d.log_text()
 
 
+@pytest.mark.parametrize("params", [
+    {"reach_start_s": -1e300}, {"reach_start_s": 1e300}, {"reach_duration_s": 1e300},
+    {"reach_duration_s": 1e-300}, {"reach_pause_s": 1e300}, {"reach_repeats": 2**31 - 1},
+    {"impaired": True, "impaired_time_stretch": 1e300},
+    {"impaired": True, "impaired_time_stretch": 1e-300},
+    {"impaired": True, "impaired_scale[1]": 1e300},
+    {"hold[1]": True, "hold_start_s": -1e300, "hold_end_s": 1e300},
+], ids=str)
+def test_extreme_reach_values_stay_finite(signal_fmu, open_fmu, run_fmu, params):
+    """Far times and durations: the repetition is found with fmod, never a runaway phase."""
+    d = open_fmu(signal_fmu("human", "2.0", n=N))
+    d.setup({"intention": 2, **params})
+    q, qd = motion(25, 4e-3)
+    out = step_all(d, run_fmu, q, qd, 4e-3)
+    assert all(np.all(np.isfinite(v)) for v in out.values())
+    assert np.all(np.abs(out["tau"]) <= 10.0)
+
+
 EVERYTHING = {**REACH, **IMPAIRED, **HOLD, "law": 1, "seed": 4}
 
 
