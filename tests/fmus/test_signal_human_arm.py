@@ -161,6 +161,33 @@ def test_reach_defaults_are_paper_b(signal_fmu, open_fmu):
         np.testing.assert_allclose(d.get(names("r1")), expected, rtol=0, atol=1e-13)
 
 
+def test_table_intention_with_three_channels(human3, open_fmu, run_fmu, tmp_path):
+    """The CSV intention for n = 3: r1 as numpy.interp; impaired, the scale works about the
+    table's first row; the shipped example table has three columns."""
+    t_tab = np.array([0.0, 0.7, 1.5, 2.2, 3.0])
+    v_tab = np.array([[0.1, 0.0, 0.3], [0.3, 0.4, 1.0], [0.2, 0.9, 1.7], [0.0, 0.5, 0.9],
+                      [0.1, 0.0, 0.3]])
+    path = tmp_path / "reach.csv"
+    path.write_text("t,j1,j2,j4\n" + "\n".join(",".join(f"{x:.17g}" for x in (t, *v))
+                                                for t, v in zip(t_tab, v_tab)) + "\n")
+    d = open_fmu(human3)
+    d.setup({"intention": 1, "table_file": str(path), "impaired": True,
+             "impaired_scale[2]": 0.5})
+    h = 0.0071
+    z = np.zeros((500, N))
+    out = step_all(d, run_fmu, z, z, h, parts=("r1", "r_target"))
+    t1 = (np.arange(500) + 1) * h
+    r1 = np.column_stack([np.interp(t1, t_tab, v_tab[:, c]) for c in range(N)])
+    np.testing.assert_allclose(out["r1"], r1, rtol=0, atol=1e-14)
+    centre = v_tab[0]
+    np.testing.assert_allclose(out["r_target"], centre + [1, 0.5, 1] * (r1 - centre), rtol=0,
+                               atol=1e-14)
+    e = open_fmu(human3, name="example")
+    e.setup({"intention": 1, "table_file": "intention_example.csv"})
+    e.step(0.0, 5.0)  # the example reaches 0.4 (1 - 0.2 (i - 1)) rad at 5 s
+    np.testing.assert_allclose(e.get(names("r1")), [0.4, 0.32, 0.24], rtol=0, atol=1e-9)
+
+
 @pytest.mark.parametrize("tau_max", [50.0, 0.8], ids=["free", "saturated"])
 def test_impedance_torque_on_a_recorded_history(human3, open_fmu, run_fmu, tau_max):
     """tau = clip(-(K_i (q + h qd - r1) + D_i (qd - r1d)), tau_max) at t + h, per channel."""
