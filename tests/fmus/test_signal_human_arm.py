@@ -165,8 +165,8 @@ def test_table_intention_with_three_channels(human3, open_fmu, run_fmu, tmp_path
     """The CSV intention for n = 3: r1 as numpy.interp; impaired, the scale works about the
     table's first row; the shipped example table has three columns."""
     t_tab = np.array([0.0, 0.7, 1.5, 2.2, 3.0])
-    v_tab = np.array([[0.1, 0.0, 0.3], [0.3, 0.4, 1.0], [0.2, 0.9, 1.7], [0.0, 0.5, 0.9],
-                      [0.1, 0.0, 0.3]])
+    v_tab = np.array([[0.1, 0.2, 0.3], [0.3, 0.4, 1.0], [0.2, 0.9, 1.7], [0.0, 0.5, 0.9],
+                      [0.1, 0.2, 0.3]])
     path = tmp_path / "reach.csv"
     path.write_text("t,j1,j2,j4\n" + "\n".join(",".join(f"{x:.17g}" for x in (t, *v))
                                                 for t, v in zip(t_tab, v_tab)) + "\n")
