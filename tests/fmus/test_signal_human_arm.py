@@ -258,6 +258,25 @@ def test_impaired_target_deviates_from_the_healthy_intention(human3, open_fmu, r
     np.testing.assert_allclose(e_int[:, :2], -area, rtol=0, atol=1e-12)
 
 
+def test_impaired_band_intention_about_its_offset(signal_fmu, open_fmu, run_fmu):
+    """Paper A's band intention, impaired: r_target(t) = c + a (r1(t / sigma) - c) + o with c
+    the band's offset; r1(t / sigma) from a healthy instance stepped at h / sigma."""
+    path = signal_fmu("human", "2.0", n=N)
+    band = {"seed": 3, "offset[1]": 0.3, "offset[2]": -0.2, "amplitude[3]": 0.1}
+    sick = open_fmu(path, name="impaired")
+    sick.setup({**band, "impaired": True, "impaired_scale[1]": 0.5, "impaired_scale[2]": 1.5,
+                "impaired_offset[3]": 0.1, "impaired_time_stretch": 2.0})
+    well = open_fmu(path, name="healthy")
+    well.setup(band)
+    z = np.zeros((800, N))
+    target = step_all(sick, run_fmu, z, z, 0.01, parts=("r_target", "r_target_d"))
+    slow = step_all(well, run_fmu, z, z, 0.005, parts=("r1", "r1d"))
+    c, a = np.array([0.3, -0.2, 0.0]), np.array([0.5, 1.5, 1.0])
+    np.testing.assert_allclose(target["r_target"], c + a * (slow["r1"] - c) + [0, 0, 0.1],
+                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(target["r_target_d"], a * slow["r1d"] / 2.0, rtol=0, atol=1e-14)
+
+
 def test_neutral_impairment_gives_the_healthy_numbers(signal_fmu, open_fmu, run_fmu):
     """impaired with scale 1, offset 0, stretch 1 and an open range: bit for bit healthy."""
     path = signal_fmu("human", "2.0", n=N)
