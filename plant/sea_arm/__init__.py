@@ -1,0 +1,1 @@
+"""Paper B's plant: the cable-driven SEA upper-limb exoskeleton with its wearer's arm."""
