@@ -318,8 +318,3 @@ def _sequence(name: str, v: Any) -> tuple:
         raise SeaArmParameterError(
             f"SeaArmParams.{name}: expected 5 values (joints J1..J5), found {len(vals)}")
     return vals
-
-
-def parse_active(value: str | Sequence[int]) -> tuple[int, ...]:
-    """``"1,2,4"`` or ``[1, 2, 4]`` -> ``(1, 2, 4)``, checked as SeaArmParams checks it."""
-    return SeaArmParams(active_joints=value).active_joints  # type: ignore[arg-type]
