@@ -16,16 +16,16 @@ folded into the next joint, so the chain has only the free coordinates.
 
 The full chain (PAPER_B.md Sec. 3; S = glenohumeral centre, x anterior, y lateral, z up):
 
-=====  ==============================  =========================================  ==================
-joint  axis (transform)                offset (parent frame)                      link carries
-=====  ==============================  =========================================  ==================
-J0     x                               base at (0, -0.15, 0) (medial pivot)       girdle bracket at S
-J1     x                               (0, +0.15, 0): back to S                   exo J1 link
-J2     y, T = Rot_z(pi): about -y_S    0                                          exo upper-arm link
-J3     z (q3 > 0: external rotation)   0                                          human upper arm
-J4     y (the upper arm's -y_S)        (0, 0, -L_upper_arm)                       exo forearm link
-J5     z (q5 > 0: supination)          0                                          human forearm+hand
-=====  ==============================  =========================================  ==================
+=====  ============================  ==================================  ==================
+joint  axis (transform)              offset (parent frame)               link carries
+=====  ============================  ==================================  ==================
+J0     x                             base at (0, -0.15, 0), medial       girdle bracket at S
+J1     x                             (0, +0.15, 0): back to S            exo J1 link
+J2     y, T = Rot_z(pi): about -y_S  0                                   exo upper-arm link
+J3     z (q3 > 0: ext. rotation)     0                                   human upper arm
+J4     y (the upper arm's -y_S)      (0, 0, -L_upper_arm)                exo forearm link
+J5     z (q5 > 0: supination)        0                                   human forearm+hand
+=====  ============================  ==================================  ==================
 """
 
 from __future__ import annotations
