@@ -17,6 +17,11 @@ exactly: the series-spring damping, the stops and the actuator saturation.
 
 Model error: ``SeaArmModel(params, inertia_scale=..., gravity_scale=..., ...)`` scales the
 terms so controllers can be tested against a wrong model (``exact()`` is the plant's own).
+
+Speed: :meth:`SeaArmModel.terms` gives M, C and g at once from a numba kernel
+(plant/sea_arm/kernels.py, about 10 us for n = 3) with ``backend="auto"`` or ``"numba"``; the
+methods M, C, dM and g are the numpy reference (about 0.1-0.7 ms each), which ``terms`` also
+uses with ``backend="numpy"``. The Exudyn stepper uses none of this in its step.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ class SeaArmModel:
 
     def __init__(self, params: SeaArmParams | None = None, *, inertia_scale: float = 1.0,
                  gravity_scale: float = 1.0, stiffness_scale: float = 1.0,
-                 rotor_scale: float = 1.0):
+                 rotor_scale: float = 1.0, backend: str = "numpy"):
         self.params = p = params if params is not None else SeaArmParams()
         self.chain: Chain = build_chain(p)
         self.n_q = self.chain.n_coordinates
@@ -65,10 +70,28 @@ class SeaArmModel:
             #: J0 spring preload: it holds the girdle against gravity at the rest pose
             self.j0_preload_nm = float(self._gravity_and_jacobians(np.zeros(self.n_q))[0][
                 self._j0])
+        self.backend = backend
+        self._kernel = _kernel(backend)
+        if self._kernel is not None:
+            axis, transform, offset, base, *_ = self._kernel.pack(self.chain)
+            self._consts = (axis, transform, offset, np.asarray(base, dtype=float), self._m,
+                            self._c, self._i, self._g)
 
     @classmethod
-    def exact(cls, params: SeaArmParams | None = None) -> SeaArmModel:
-        return cls(params)
+    def exact(cls, params: SeaArmParams | None = None, backend: str = "numpy") -> SeaArmModel:
+        return cls(params, backend=backend)
+
+    def terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C, g) at (q, qd) at once: the numba kernel, or the numpy reference."""
+        if self._kernel is None:
+            return self.M(q), self.C(q, qd), self.g(q)
+        n = self.n_q
+        M, C, g = np.empty((n, n)), np.empty((n, n)), np.empty(n)
+        q = np.ascontiguousarray(q, dtype=float)
+        self._kernel.terms(*self._consts, q, np.ascontiguousarray(qd, dtype=float), M, C, g)
+        if self._j0 is not None:
+            g[self._j0] += self._j0_k * q[self._j0] - self.j0_preload_nm
+        return M, C, g
 
     # -- rigid-body terms --------------------------------------------------------------------
     def _bodies(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -175,13 +198,25 @@ class SeaArmModel:
         th, thd = x[2 * nq: 2 * nq + n], x[2 * nq + n:]
         ia = self.active_index
         tau_o = self.K * (th - q[ia]) + spring_damping * (thd - qd[ia])
-        rhs = -self.C(q, qd) @ qd - self.g(q)
+        M, C, g = self.terms(q, qd)
+        rhs = -C @ qd - g
         if self._j0 is not None:
             rhs[self._j0] -= self._j0_d * qd[self._j0]
         rhs[ia] += tau_o + tau_e + (self.friction(qd[ia]) if friction else 0.0)
-        qdd = np.linalg.solve(self.M(q), rhs)
+        qdd = np.linalg.solve(M, rhs)
         thdd = (u - tau_o) / self.B
         return np.concatenate([qd, qdd, thd, thdd])
+
+
+def _kernel(backend: str):  # noqa: ANN202 - the kernel module or None
+    """The numba kernel module for ``backend`` (None: the numpy reference). Imported here,
+    not at the top, so the plant package runs inside its FMU without exocosim."""
+    if backend == "numpy":
+        return None
+    from cosim import kernels
+
+    return kernels.resolve_backend(backend, "plant.sea_arm.kernels", "SeaArmModel",
+                                   error=ValueError)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:

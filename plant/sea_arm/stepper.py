@@ -95,7 +95,9 @@ class SeaArmStepper:
         self._K = [float(x) for x in model.K]
         self._ia = [int(i) for i in ia]
         self._u = [0.0] * (3 * n)             # held inputs (u, tau_e, tau_dist)
-        self._applied: list[float] | None = None  # the SEA object's force vector in Exudyn
+        # the SEA object's force vector in Exudyn: zero when the solver computes the initial
+        # accelerations, so the first inputs are a jump like every other
+        self._applied = [0.0] * (n_q + n)
         self._limit = [float(x) for x in p.per_active("torque_limit_nm")]
         self._B = [float(x) for x in model.B]
         self._t0, self._k, self._h = 0.0, 0, 0.0
@@ -197,7 +199,7 @@ class SeaArmStepper:
         if t_end - t_now != self._span:
             self._set_internal_step(t_end - t_now)
         jump = self._push_inputs()
-        if jump is not None and self._shift and self._started:
+        if jump is not None and self._shift:
             self._shift_accelerations(jump)
         self._ti.endTime = t_end      # Exudyn 1.13 needs both end times (DESIGN.md pitfalls)
         self._it.endTime = t_end
@@ -223,7 +225,7 @@ class SeaArmStepper:
             return None
         self._set_force(self.system.sea, "forceVector", new)
         self._applied = new
-        return None if old is None else [a - b for a, b in zip(new, old)]
+        return [a - b for a, b in zip(new, old)]
 
     def _shift_accelerations(self, df: list[float]) -> None:
         """Shift the carried accelerations by the exact jump delta a = M_c^-1 delta f (the
