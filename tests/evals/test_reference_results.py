@@ -13,6 +13,9 @@ planner's steady path runs) and the update stop of Figs. 6-7 is moved from 40 s 
 that the frozen path runs too. Columns that are constant over the run are not stored (they
 are checked against their stored constant).
 
+Outputs added to a component since the reference was stored are not compared (a new output
+changes no signal); a stored signal that is gone fails.
+
 Tolerance: 1e-12 of each column's largest magnitude, in the environment that stored the
 reference (same numpy, numba, scipy, BLAS and CPU vector extensions; the same scenario, seed
 and backend give identical bytes there). In another environment the compiled steps round
@@ -107,7 +110,10 @@ def reference():
 @pytest.mark.parametrize("case", CASES)
 def test_scenario_gives_the_stored_numbers(case, reference):
     cols, data = run_case(case)
-    assert cols == reference[f"{case}/columns"].tolist(), f"{case}: other signals"
+    stored = reference[f"{case}/columns"].tolist()
+    missing = [c for c in stored if c not in cols]
+    assert not missing, f"{case}: signals gone: {missing}"
+    data = data[:, [cols.index(c) for c in stored]]   # outputs added since are not compared
     const = reference[f"{case}/constant"]
     np.testing.assert_array_equal(data[0], reference[f"{case}/first_row"])
     same_env = str(reference["environment"]) == environment()
@@ -122,7 +128,7 @@ def test_scenario_gives_the_stored_numbers(case, reference):
     if not same_env:
         scale = np.maximum(scale, OTHER_ENV_FLOOR)
     err = np.abs(got - ref).max(axis=0) / scale
-    names = np.array(cols)[~const]
+    names = np.array(stored)[~const]
     worst = np.argsort(err)[::-1][:3]
     assert err.max() <= tol, (f"{case}: largest deviation relative to the column's scale: "
                               + ", ".join(f"{names[i]} {err[i]:.3g}" for i in worst))
