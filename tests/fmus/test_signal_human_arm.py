@@ -18,7 +18,7 @@ from fmpy.fmi1 import FMICallException
 from numpy.polynomial import Polynomial
 
 import exocosim
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Output
 
 N = 3
 PEAKS = np.radians([25.0, 50.0, 100.0])  # PAPER_B.md 4.2: J1, J2, J4 from rest
@@ -502,9 +502,12 @@ class ArmMotion(Block):
 
     period_s = 0.001
 
+    @classmethod
+    def ports(cls, p):
+        return [Output("q", N, "rad"), Output("qd", N, "rad/s")]
+
     def setup(self) -> None:
-        self.q = self.declare_output("q", N, "rad")
-        self.qd = self.declare_output("qd", N, "rad/s")
+        self.q, self.qd = self.outputs["q"], self.outputs["qd"]
 
     def step(self, t: float) -> None:
         self.q.v[:], self.qd.v[:] = arm_motion(t, self.p.amplitude_rad)
