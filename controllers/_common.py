@@ -72,15 +72,13 @@ def model_sizes(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | N
     """``(n_q, n_u, n_p)`` of the known model without building it when its class declares
     them as class attributes (as plant.wrist_model.WristModel does); otherwise the model is
     built once with ``params`` to read them."""
-    if not isinstance(spec, (str, type)):
-        cls = type(spec)
-        sizes = [getattr(spec, k, None) for k in ("n_q", "n_u", "n_p")]
-    else:
+    owner = spec                                   # an instance, or its class
+    if isinstance(spec, str):
         try:
-            cls = resolve_class(spec) if isinstance(spec, str) else spec
+            owner = resolve_class(spec)
         except ClassPathError as exc:
             raise ControllerConfigError(f"{where}: parameter 'model': {exc}") from None
-        sizes = [getattr(cls, k, None) for k in ("n_q", "n_u", "n_p")]
+    sizes = [getattr(owner, k, None) for k in ("n_q", "n_u", "n_p")]
     if all(isinstance(v, int) for v in sizes):
         return sizes[0], sizes[1], sizes[2]
     model = load_model(spec, params, where)
