@@ -38,8 +38,11 @@ from pydantic import (
 
 from .errors import Problem, ScenarioError
 from .units import seconds
+from .yaml_reader import read_file, read_text
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: a scenario name is the stem of its run folders: one path segment, no way out of --out
+_RUN_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,99}$")
 _CONNECTION = re.compile(r"^\s*(\S+)\s*->\s*(\S+)\s*$")
 
 
@@ -100,6 +103,13 @@ class EventSpec(_Strict):
     at: Duration
     set: dict[str, Any]
 
+    @field_validator("at")
+    @classmethod
+    def _not_before_start(cls, v: float) -> float:
+        if v < 0:
+            raise ValueError(f"an event time must be 0 s or later, found {v:g} s")
+        return v
+
 
 class MasterSpec(_Strict):
     algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
@@ -147,6 +157,15 @@ class Scenario(_Strict):
     metrics: list[MetricSpec] = Field(default_factory=list)
     report: ReportSpec = Field(default_factory=ReportSpec)
 
+    @field_validator("name")
+    @classmethod
+    def _run_name(cls, v: str) -> str:
+        if not _RUN_NAME.match(v) or ".." in v:
+            raise ValueError(f"name {v!r} names the run folders, so it must be one file name: "
+                             "letters, digits and _ . + - (at most 100), not starting with '.' "
+                             "or '-', no '/' and no '..'")
+        return v
+
     @field_validator("components")
     @classmethod
     def _names(cls, v: dict[str, ComponentSpec]) -> dict[str, ComponentSpec]:
@@ -189,50 +208,14 @@ class Located:
         return Problem(file, line, ".".join(str(p) for p in path), message)
 
 
-# -- reading YAML with lines -----------------------------------------------------------------
+# -- reading YAML with lines ------------------------------------------------------------------
+#: include files one scenario may read in all (an include "diamond" doubles per level)
+MAX_INCLUDED_FILES = 64
+
+
 def _read_yaml(path: Path) -> tuple[Any, dict[tuple, tuple[str, int | None]]]:
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ScenarioError(Problem(str(path), None, "", "scenario file not found")) from None
-    except IsADirectoryError:
-        raise ScenarioError(Problem(str(path), None, "", "is a folder; give a scenario .yaml "
-                                    "file")) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(Problem(str(path), None, "", f"cannot read: {exc}")) from None
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        msg = getattr(exc, "problem", None) or str(exc)
-        raise ScenarioError(Problem(str(path), line, "", f"YAML syntax error: {msg}")) from None
-    where: dict[tuple, tuple[str, int | None]] = {(): (str(path), 1)}
-    if node is None:
-        return {}, where
-    problems: list[Problem] = []
-    data = _build(node, (), str(path), where, problems)
-    if problems:
-        raise ScenarioError(problems)
-    return data, where
-
-
-def _build(node: yaml.Node, path: tuple, file: str, where: dict, problems: list) -> Any:
-    where[path] = (file, node.start_mark.line + 1)
-    if isinstance(node, yaml.MappingNode):
-        out: dict[Any, Any] = {}
-        for knode, vnode in node.value:
-            key = yaml.SafeLoader("").construct_object(knode)
-            if key in out:
-                problems.append(Problem(file, knode.start_mark.line + 1,
-                                        ".".join(map(str, path + (key,))),
-                                        f"duplicate key '{key}'"))
-            out[key] = _build(vnode, path + (key,), file, where, problems)
-            where[path + (key,)] = (file, knode.start_mark.line + 1)
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_build(n, path + (i,), file, where, problems) for i, n in enumerate(node.value)]
-    return yaml.SafeLoader("").construct_object(node)
+    data, where = read_file(path)
+    return ({} if data is None else data), where
 
 
 def _merge(base: Any, over: Any) -> Any:
@@ -249,11 +232,18 @@ def _merge(base: Any, over: Any) -> Any:
     return copy.deepcopy(over)
 
 
-def _read_with_includes(path: Path, stack: tuple[Path, ...] = ()) -> tuple[dict, dict]:
+def _read_with_includes(path: Path, stack: tuple[Path, ...] = (),
+                        count: list[int] | None = None) -> tuple[dict, dict]:
     path = path.resolve()
     if path in stack:
         chain = " -> ".join(str(p) for p in stack + (path,))
         raise ScenarioError(Problem(str(path), None, "include", f"include cycle: {chain}"))
+    count = [0] if count is None else count
+    count[0] += 1
+    if count[0] > MAX_INCLUDED_FILES:
+        raise ScenarioError(Problem(str(stack[0] if stack else path), None, "include",
+                                    f"the includes read more than {MAX_INCLUDED_FILES} files "
+                                    "(a file included many times over?)"))
     data, where = _read_yaml(path)
     if not isinstance(data, dict):
         raise ScenarioError(Problem(str(path), 1, "", "a scenario must be a mapping of fields"))
@@ -273,7 +263,7 @@ def _read_with_includes(path: Path, stack: tuple[Path, ...] = ()) -> tuple[dict,
             raise ScenarioError(Problem(str(path), line, "include",
                                         f"included file '{name}' not found (looked in "
                                         f"{path.parent})"))
-        d, w = _read_with_includes(target, stack + (path,))
+        d, w = _read_with_includes(target, stack + (path,), count)
         merged = _merge(merged, d)
         merged_where.update(w)
     edits = {k: data.pop(k) for k in ("add_connections", "remove_connections") if k in data}
@@ -308,19 +298,40 @@ def _edit_connections(merged: dict, edits: dict, path: Path, where: dict) -> Non
         merged["connections"] = cons
 
 
+_SET_KEY = re.compile(r"^[A-Za-z_][\w\[\]]*(\.[A-Za-z_0-9][\w\[\]]*)*$")
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """``NAME=VALUE`` of one ``--set`` into the dotted name and the value (read as YAML,
+    within the limits of :mod:`cosim.yaml_reader`); a located ScenarioError otherwise."""
+    key, sep, raw = item.partition("=")
+    key = key.strip()
+    if not sep:
+        raise ScenarioError(Problem("--set", None, item,
+                                    "expected NAME=VALUE, e.g. planner.m=50"))
+    if not key:
+        raise ScenarioError(Problem("--set", None, item, "no NAME before '='; expected "
+                                    "NAME=VALUE, e.g. planner.m=50 or duration=10s"))
+    if not _SET_KEY.match(key):
+        raise ScenarioError(Problem("--set", None, key, "NAME must be dotted names such as "
+                                    "planner.m, plant.period or duration (letters, digits, "
+                                    "underscores, no empty parts)"))
+    if not raw.strip():
+        raise ScenarioError(Problem("--set", None, key, f"no value after '{key}='; write "
+                                    f"{key}=VALUE (null deletes the key)"))
+    try:
+        value, _ = read_text(raw, "--set")
+    except ScenarioError as exc:
+        raise ScenarioError([Problem("--set", None, key, p.message) for p in exc.problems]
+                            ) from None
+    return key, value
+
+
 def apply_overrides(data: dict, where: dict, overrides: list[str]) -> None:
     """Apply ``--set`` strings in place (see the module docstring for the forms)."""
     fields = set(ComponentSpec.model_fields) - {"parameters"}
     for item in overrides:
-        if "=" not in item:
-            raise ScenarioError(Problem("--set", None, item,
-                                        "expected NAME=VALUE, e.g. planner.m=50"))
-        key, _, raw = item.partition("=")
-        key = key.strip()
-        try:
-            value = yaml.safe_load(raw)
-        except yaml.YAMLError as exc:
-            raise ScenarioError(Problem("--set", None, key, f"cannot read value: {exc}")) from None
+        key, value = parse_override(item)
         parts = key.split(".")
         if len(parts) == 1 or (parts[0] in Scenario.model_fields and parts[0] != "components"):
             target = data
@@ -332,19 +343,27 @@ def apply_overrides(data: dict, where: dict, overrides: list[str]) -> None:
             _relocate(where, tuple(parts))
             continue
         comp, rest = parts[0], ".".join(parts[1:])
-        comps = data.get("components") or {}
+        comps = data.get("components")
+        comps = comps if isinstance(comps, dict) else {}
         if comp not in comps:
             import difflib
 
             close = difflib.get_close_matches(comp, list(comps), n=3)
             hint = f"; did you mean {', '.join(close)}?" if close else \
-                f"; components are: {', '.join(comps) or 'none'}"
+                f"; components are: {', '.join(map(str, comps)) or 'none'}"
             raise ScenarioError(Problem("--set", None, key, f"no component '{comp}'{hint}"))
+        if not isinstance(comps[comp], dict):
+            raise ScenarioError(Problem("--set", None, key, f"component '{comp}' is not a "
+                                        "mapping in the scenario"))
         if rest in fields:
             comps[comp][rest] = value
             _relocate(where, ("components", comp, rest))
         else:
-            comps[comp].setdefault("parameters", {})[rest] = value
+            params = comps[comp].setdefault("parameters", {})
+            if not isinstance(params, dict):
+                raise ScenarioError(Problem("--set", None, key, f"'{comp}.parameters' is not "
+                                            "a mapping in the scenario"))
+            params[rest] = value
             _relocate(where, ("components", comp, "parameters", rest))
 
 
@@ -377,10 +396,13 @@ def validate(loc: Located) -> Scenario:
         problems = []
         for path, err in pydantic_errors(exc):
             msg = err["msg"]
+            name = err["loc"][-1] if err["loc"] else ""
+            if err["type"] in ("extra_forbidden", "missing") and path[-1:] != (name,):
+                path = path + (name,)  # a key that looked like a union tag (':', 'a b')
             if err["type"] == "extra_forbidden":
-                msg = f"unknown field '{path[-1]}'" + _field_hint(path)
+                msg = f"unknown field '{name}'" + _field_hint(path)
             elif err["type"] == "missing":
-                msg = f"missing required field '{path[-1]}'"
+                msg = f"missing required field '{name}'"
             problems.append(loc.problem(path, msg))
         raise ScenarioError(problems) from None
 
@@ -412,10 +434,16 @@ def pydantic_errors(exc: ValidationError) -> list[tuple[tuple, dict]]:
         key = tuple(path)
         if key not in seen:
             err = dict(err)
-            if err["type"] not in ("missing", "extra_forbidden"):
-                err["msg"] = f"{err['msg']} (found {err.get('input')!r})"
+            err["msg"] = err["msg"].removeprefix("Value error, ")
+            found = repr(err.get("input"))
+            if err["type"] not in ("missing", "extra_forbidden") and found not in err["msg"]:
+                err["msg"] = f"{err['msg']} (found {_short(found)})"
             seen[key] = err
     return list(seen.items())
+
+
+def _short(text: str, n: int = 80) -> str:
+    return text if len(text) <= n else text[:n] + " ..."
 
 
 _NESTED: dict[str, type[BaseModel]] = {

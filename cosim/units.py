@@ -88,8 +88,21 @@ def parse_quantity(value: object, unit: str | None = None, where: str = "") -> o
 
 def seconds(value: object, where: str = "") -> float:
     """A duration such as ``60``, ``"60 s"`` or ``"4 ms"`` in seconds."""
-    out = parse_quantity(value, "s", where)
+    at = f" ({where})" if where else ""
+    try:
+        out = parse_quantity(value, "s", where)
+    except UnitError:
+        out = None
     if not isinstance(out, (int, float)) or isinstance(out, bool):
-        at = f" ({where})" if where else ""
-        raise UnitError(f"expected a duration such as '4 ms' or 0.004{at}, found {value!r}")
+        raise UnitError(f"expected a duration such as '4 ms' or 0.004{at} (units s, ms, us, "
+                        f"min), found {value!r}")
     return float(out)
+
+
+def format_bytes(n: float) -> str:
+    """``1536`` -> ``'1.5 KiB'``: a byte count for messages."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if abs(n) < 1024 or unit == "TiB":
+            return f"{n:.0f} B" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} TiB"
