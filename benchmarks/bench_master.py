@@ -29,15 +29,22 @@ def scenario(n_fmus: int, seconds: float, fmi_version: str) -> dict:
             "connections": cons, "record": [f"f{n_fmus}.y"]}
 
 
-def master_run(scn: dict) -> float:
+def master_run(scn: dict, stream: bool = False) -> float:
+    """Seconds per tick of Master.run; ``stream``: the recorded rows go to a run folder's
+    append log (what ``exocosim run`` does) instead of memory."""
+    import tempfile
+    from pathlib import Path
+
     from cosim.api import plan_scenario
     from cosim.master import Master
+    from cosim.signal_log import LogSink
 
     plan = plan_scenario(scn)
-    with Master(plan) as m:
+    with tempfile.TemporaryDirectory() as tmp, Master(plan) as m:
         m.build()
+        sink = LogSink(Path(tmp)) if stream else None
         t0 = time.perf_counter()
-        res = m.run(progress=False)
+        res = m.run(progress=False, recorder=sink)
         wall = time.perf_counter() - t0
     assert res.complete, res.error
     return wall / plan.n_ticks
@@ -136,17 +143,20 @@ def main() -> None:
     path = str(registry.builtin_path("sensor_filter", args.fmi, n=1))
     scn = scenario(args.fmus, args.seconds, args.fmi)
     n_ticks = round(args.seconds / 0.001)
-    master, bare, bare_c = [], [], []
+    master, stream, bare, bare_c = [], [], [], []
     for _ in range(args.repeats):
         master.append(master_run(scn))
+        stream.append(master_run(scn, stream=True))
         bare.append(bare_run(path, args.fmus, n_ticks, args.fmi))
         bare_c.append(bare_run(path, args.fmus, n_ticks, args.fmi, preconverted=True))
-    m, b, bc = (statistics.median(x) for x in (master, bare, bare_c))
+    m, ms, b, bc = (statistics.median(x) for x in (master, stream, bare, bare_c))
     print(f"{args.fmus} FMUs (FMI {args.fmi}), {n_ticks} ticks, {args.repeats} repeats")
-    print(f"master: {m * 1e6:.2f} us/tick   bare fmpy loop: {b * 1e6:.2f} us/tick   "
-          f"bare pre-converted ctypes loop: {bc * 1e6:.2f} us/tick")
+    print(f"master: {m * 1e6:.2f} us/tick (streaming to disk {ms * 1e6:.2f})   bare fmpy loop: "
+          f"{b * 1e6:.2f} us/tick   bare pre-converted ctypes loop: {bc * 1e6:.2f} us/tick")
     tag = args.fmi.replace(".", "")
     print(f"BENCH master_us_per_tick_fmi{tag} {m * 1e6:.3f} us")
+    print(f"BENCH master_stream_us_per_tick_fmi{tag} {ms * 1e6:.3f} us")
+    print(f"BENCH master_stream_over_bare_ctypes_fmi{tag} {ms / bc:.3f} ratio")
     print(f"BENCH bare_us_per_tick_fmi{tag} {b * 1e6:.3f} us")
     print(f"BENCH bare_ctypes_us_per_tick_fmi{tag} {bc * 1e6:.3f} us")
     print(f"BENCH master_over_bare_fmi{tag} {m / b:.3f} ratio")

@@ -9,19 +9,27 @@ it directly) and runs the tick loop. Per tick ``k`` (time ``t = k * h``):
 2. each component due at ``k`` (``k % period == 0``), in plan order, gathers its inputs from
    ``S`` (Gauss-Seidel) or from ``S`` as it was at the end of tick ``k - 1`` (Jacobi), with the
    connection's unit factor, gain and offset, then steps from ``t`` by ``period * h``;
-3. the recorded signals are copied into row ``k + 1`` of a preallocated array (time
-   ``(k + 1) * h``). Row 0 holds the values after initialization.
+3. the recorded signals due after the tick are copied into the recorder's chunk (row
+   ``k + 1``, time ``(k + 1) * h``; row 0 holds the values after initialization); full chunks
+   go to the recorder's sink (memory, or the run folder's log: :mod:`cosim.recorder`);
+4. the signal vector is checked for NaN and inf (one dot product): a non-finite output stops
+   the run naming the component, the variable and the time, unless that component has
+   ``allow_nonfinite: true`` (its outputs are laid out after the checked ones);
+5. a stop request (Ctrl-C, SIGTERM, a timeout: :mod:`cosim.interrupts`) is honoured at the
+   start of the next tick, so an interrupt never lands inside a component.
 
-A run stopped by Ctrl-C, or by an FMU or block error, keeps every row up to the last complete
-tick and is marked incomplete; :class:`RunResult` carries where and why.
+A run stopped early keeps every row up to the last complete tick and is marked incomplete;
+:class:`RunResult` carries where and why.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,25 +39,44 @@ from .blocks import BlockComponent
 from .component import Component
 from .errors import ExocosimError
 from .fmu import FMUComponent
+from .interrupts import Stop
 from .plan import ComponentPlan, Plan
+from .recorder import Layout, MemorySink, Recorder, Sink, frame
 
 log = logging.getLogger(__name__)
 
 #: per-component time is measured on every TIME_EVERY-th tick (see Master.run)
 TIME_EVERY = 8
 
-#: how each kind of component (ComponentPlan.kind) is instantiated from its description
+def _isolated(cp: ComponentPlan) -> Component:
+    from .isolate import IsolatedComponent
+
+    return IsolatedComponent.from_plan(cp)
+
+
+#: how each kind of component (ComponentPlan.kind) is instantiated from its description;
+#: "isolated" runs any other kind in a child process (a component with ``isolate: true``)
 KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
     "fmu": FMUComponent.from_plan,
     "block": BlockComponent.from_plan,
+    "isolated": _isolated,
 }
+
+
+class NonFiniteError(ExocosimError, ArithmeticError):
+    """A component produced NaN or inf (the run stops unless the component allows it)."""
+
+
+class ComponentError(ExocosimError, RuntimeError):
+    """A component could not be instantiated (an FMU's binary does not load, ...)."""
 
 
 @dataclass
 class RunResult:
-    """Signals and the facts of one run."""
+    """Signals and the facts of one run. ``signals`` is read from the run folder on first use
+    when the run streamed to one."""
 
-    signals: pd.DataFrame
+    _signals: pd.DataFrame | None
     complete: bool
     stopped_at: float | None
     error: str | None
@@ -60,11 +87,34 @@ class RunResult:
     units: dict[str, str | None]
     rates_hz: dict[str, float]
     info: dict[str, Any] = field(default_factory=dict)
+    folder: Path | None = None
+
+    @property
+    def signals(self) -> pd.DataFrame:
+        if self._signals is None:
+            if self.folder is None:
+                raise ValueError("this run recorded no signals in memory and has no folder")
+            from .results import load
+
+            self._signals = load(self.folder)
+        return self._signals
+
+    def attach(self, folder: Path) -> None:
+        """The signals are in ``folder`` now (read on first use)."""
+        self.folder = folder
 
     @property
     def real_time_factor(self) -> float:
         """Simulated seconds per wall-clock second (> 1: faster than real time)."""
         return self.simulated_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+    @classmethod
+    def stopped(cls, plan: Plan, ticks: int, error: str, kind: str | None,
+                wall_s: float) -> RunResult:
+        """The facts of a run ended from outside its tick loop (a hang)."""
+        layout = Layout.of(plan)
+        return cls(None, False, ticks * plan.h, error, kind, wall_s, ticks * plan.h,
+                   {}, layout.units, layout.rates_hz)
 
 
 class Master:
@@ -76,17 +126,26 @@ class Master:
         self._built = False
 
     # -- build -------------------------------------------------------------------------------
-    def build(self) -> None:
-        """Instantiate, set start values, lay out buffers and initialize, in plan order."""
+    def build(self, stop: Stop | None = None) -> None:
+        """Instantiate, set start values, lay out buffers and initialize, in plan order.
+        ``stop.where`` says which component is being instantiated (for the watchdog)."""
         plan = self.plan
         if self._built:
             raise RuntimeError("Master.build: already built; close() first to build again")
+        stop = stop or Stop()
+        stop.names, stop.h, stop.phase = list(plan.order), plan.h, "build"
+        specs = plan.scenario.components
         try:
-            for name in plan.order:
+            for i, name in enumerate(plan.order):
+                stop.where[0] = i
                 cp = plan.components[name]
-                self.components[name] = KINDS[cp.kind](cp)
+                isolated = getattr(specs[name], "isolate", False)
+                self.components[name] = _instantiate(cp, "isolated" if isolated else cp.kind)
+                if isolated:
+                    stop.self_guarded.add(i)
             self._layout()
-            for name in plan.order:
+            for i, name in enumerate(plan.order):
+                stop.where[0] = i
                 self.S_prev[:] = self.S  # so Jacobi-bound inputs see what is known so far
                 self._gather_one(name, self.S)
                 self.components[name].initialize()
@@ -99,10 +158,16 @@ class Master:
         plan = self.plan
         slots: dict[tuple[str, str], int] = {}
         n = 0
-        for name in plan.order:
+        allowed = {name for name, spec in plan.scenario.components.items()
+                   if getattr(spec, "allow_nonfinite", False)}
+        # checked outputs first: the NaN check reads S[:n_checked]
+        for name in [c for c in plan.order if c not in allowed] + [
+                c for c in plan.order if c in allowed]:
             for out in self.components[name].output_names:
                 slots[(name, out)] = n
                 n += 1
+        self.n_checked = sum(len(self.components[c].output_names) for c in plan.order
+                             if c not in allowed)
         driven = {(c.dst, c.dst_var): c for c in plan.connections}
         consts: list[float] = []
         gathers: dict[str, tuple[np.ndarray, np.ndarray | None, np.ndarray | None]] = {}
@@ -157,19 +222,34 @@ class Master:
             _gather(buf, src, self.components[name].u, scale, offset)
 
     # -- run ---------------------------------------------------------------------------------
-    def run(self, progress: bool | None = None) -> RunResult:
-        """Run the whole plan. Never raises for a failure inside the loop: the result says."""
+    def run(self, progress: bool | None = None, recorder: Sink | None = None,
+            stop: Stop | None = None) -> RunResult:
+        """Run the whole plan. Never raises for a failure inside the loop: the result says.
+
+        ``recorder``: where full chunks of recorded rows go (default: memory, the result's
+        ``signals``); ``stop``: the stop request that signal handlers and the watchdog set
+        (:func:`cosim.interrupts.guard`)."""
+        stop = stop or Stop()
         if not self._built:
-            self.build()
+            self.build(stop)
         plan = self.plan
         h, n = plan.h, plan.n_ticks
-        rec_idx = np.array([self.slots[(c, v)] for c, v, _ in plan.record], dtype=np.intp)
-        rec = np.empty((n + 1, len(rec_idx)))
-        np.take(self.S, rec_idx, out=rec[0])
+        stop.names, stop.h, stop.phase = list(plan.order), h, "run"
+        memory = recorder is None
+        sink = MemorySink() if memory else recorder
+        rec = self.recorder = Recorder(Layout.of(plan), self.slots, plan.record, sink)
+        rec.first(self.S)
+        fast = rec.single()
+        rec_idx, buf, chunk = fast if fast is not None else (None, None, 0)
+        j = 1
+        S = self.S
+        s_take = S.take
+        checked = S[:self.n_checked]
+        dot, isfinite = checked.dot, math.isfinite
         jacobi = plan.algorithm == "jacobi"
-        read = self.S_prev if jacobi else self.S
+        read = self.S_prev if jacobi else S
         if jacobi:
-            self.S_prev[:] = self.S
+            self.S_prev[:] = S
         entries = []
         for i, name in enumerate(plan.order):
             comp = self.components[name]
@@ -187,12 +267,17 @@ class Master:
         n_ev, ev_i = len(events), 0
         bar = _progress(progress, n, plan.scenario.name)
         error = kind = None
-        k = 0
+        flag, where = stop.flag, stop.where
+        k = done = 0
         perf = time.perf_counter_ns
-        take = np.take
         t_start = time.perf_counter()
         try:
             for k in range(n):
+                if flag[0]:
+                    stop.acknowledged = True
+                    error, kind, done = stop.message(k * h), stop.kind, k
+                    break
+                where[1] = k
                 while ev_i < n_ev and events[ev_i].tick == k:
                     ev = events[ev_i]
                     self.components[ev.component].set_value(ev.variable, ev.value)
@@ -200,9 +285,10 @@ class Master:
                     ev_i += 1
                 t = k * h
                 if k % TIME_EVERY:
-                    for period, gather, src, u, scale, offset, step, dt, _ in entries:
+                    for period, gather, src, u, scale, offset, step, dt, i in entries:
                         if k % period:
                             continue
+                        where[0] = i
                         if gather:
                             _gather(read, src, u, scale, offset)
                         step(t, dt)
@@ -210,6 +296,7 @@ class Master:
                     for period, gather, src, u, scale, offset, step, dt, i in entries:
                         if k % period:
                             continue
+                        where[0] = i
                         t0 = perf()
                         if gather:
                             _gather(read, src, u, scale, offset)
@@ -217,41 +304,73 @@ class Master:
                         busy[i] += perf() - t0
                         timed[i] += 1
                 if jacobi:
-                    read[:] = self.S
-                take(self.S, rec_idx, out=rec[k + 1])
+                    read[:] = S
+                if chunk:
+                    s_take(rec_idx, out=buf[j])
+                    j += 1
+                    if j == chunk:
+                        buf = rec.flush(0, j)
+                        j = 0
+                else:
+                    rec.tick(S, k + 1)
+                if not isfinite(dot(checked)):
+                    bad = self._nonfinite(k)
+                    if bad is not None:
+                        error, kind, done = bad, "NonFiniteError", k + 1
+                        break
                 if bar is not None and k % 1000 == 999:
                     bar.update(1000)
-            k = n
+            else:
+                done = n
         except KeyboardInterrupt:
-            error, kind = f"interrupted by the user at t = {k * h:.6g} s", "interrupted"
-        except ExocosimError as exc:  # FMUError, BlockError, an event's value refused
-            error, kind = str(exc), type(exc).__name__
+            error, kind, done = f"interrupted by the user at t = {k * h:.6g} s", "interrupted", k
+        except ExocosimError as exc:  # FMUError, BlockError, an event's value refused, a write
+            bad = self._nonfinite(k)
+            error, kind, done = str(exc), type(exc).__name__, k
+            if bad is not None:  # the real cause came first: say it first
+                error, kind = f"{bad}; then {error}", "NonFiniteError"
         wall = time.perf_counter() - t_start
         if bar is not None:
             bar.close()
-        complete = error is None
-        rows = n + 1 if complete else k + 1
-        ticks = rows - 1
-        steps = [-(-ticks // e[0]) for e in entries]  # ceil: steps each component made
+        try:
+            rec.finish(done)
+        except ExocosimError as exc:  # the last chunk could not be written
+            if error is None:
+                error, kind = str(exc), type(exc).__name__
+        steps = [-(-done // e[0]) for e in entries]  # ceil: steps each component made
         busy_s = [b * 1e-9 * (s / c if c else 0.0) for b, s, c in zip(busy, steps, timed)]
-        return self._result(rec[:rows], rows, complete, error, kind, wall, busy_s)
+        signals = frame(rec.layout, sink.arrays()) if memory else None
+        return self._result(signals, done, error, kind, wall, busy_s)
 
-    def _result(self, data: np.ndarray, rows: int, complete: bool, error: str | None,
+    def _nonfinite(self, k: int) -> str | None:
+        """The first non-finite checked output in execution order after tick ``k``, named."""
+        bad = np.flatnonzero(~np.isfinite(self.S[:self.n_checked]))
+        if len(bad) == 0:
+            return None
+        names = {slot: key for key, slot in self.slots.items()}
+        pos = {name: i for i, name in enumerate(self.plan.order)}
+        comp, var = min((names[int(b)] for b in bad), key=lambda cv: pos[cv[0]])
+        value = self.S[self.slots[(comp, var)]]
+        period = self.plan.components[comp].period_ticks
+        t_step = (k - k % period) * self.plan.h
+        more = f" ({len(bad) - 1} more non-finite signal{'s' if len(bad) > 2 else ''})" if (
+            len(bad) > 1) else ""
+        return (f"non-finite output {comp}.{var} = {value} after the step of component "
+                f"'{comp}' from t = {t_step:.6g} s{more}; the run stops so that it reaches no "
+                f"other component (allow it with 'allow_nonfinite: true' on '{comp}')")
+
+    def _result(self, signals: pd.DataFrame | None, ticks: int, error: str | None,
                 kind: str | None, wall: float, busy: list[float]) -> RunResult:
         plan = self.plan
-        names = [full for _, _, full in plan.record]
-        t = np.arange(rows) * plan.h
-        df = pd.DataFrame(data, index=pd.Index(t, name="t"), columns=names)
-        units = {full: plan.components[c].variables[v].unit for c, v, full in plan.record}
-        rates = {full: 1.0 / (plan.components[c].period_ticks * plan.h)
-                 for c, _, full in plan.record}
-        df.attrs["units"] = units
-        df.attrs["rates_hz"] = rates
+        layout = self.recorder.layout
+        complete = error is None
+        end = ticks * plan.h
         comp_time = {name: busy[i] for i, name in enumerate(plan.order)}
         backends = {name: c.backend for name, c in self.components.items()
                     if c.backend is not None}
-        return RunResult(df, complete, None if complete else float(t[-1]), error, kind, wall,
-                         float(t[-1]), comp_time, units, rates, {"backends": backends})
+        return RunResult(signals, complete, None if complete else end, error, kind, wall,
+                         end, comp_time, layout.units, layout.rates_hz,
+                         {"backends": backends})
 
     # -- cleanup -----------------------------------------------------------------------------
     def close(self) -> None:
@@ -268,6 +387,20 @@ class Master:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _instantiate(cp: ComponentPlan, kind: str) -> Component:
+    """``KINDS[kind](cp)``, with a failure that is not ours named by component."""
+    try:
+        return KINDS[kind](cp)
+    except ExocosimError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a binary that does not load, a bad archive
+        what = (f"FMU {cp.fmu_info.path}" if cp.fmu_info is not None
+                else f"block {cp.block.block_class.__qualname__}" if cp.block is not None
+                else kind)
+        raise ComponentError(f"component '{cp.name}' ({what}) could not be instantiated: "
+                             f"{type(exc).__name__}: {exc}") from exc
 
 
 def _gather(buf: np.ndarray, src: np.ndarray, u: np.ndarray, scale: np.ndarray | None,

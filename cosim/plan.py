@@ -110,6 +110,8 @@ class Plan:
     record: list[tuple[str, str, str]]  # (component, variable, full name)
     unconnected: list[str]
     source: Path | None
+    #: ticks between recorded rows, for signals not recorded every tick (full name -> ticks)
+    record_every: dict[str, int] = field(default_factory=dict)
 
     def describe(self) -> str:
         """The execution order and, per connection, its delay in ticks (``exocosim validate
@@ -574,24 +576,47 @@ class _Builder:
         current[name] = value
         return value
 
-    def record(self, comps: dict[str, ComponentPlan]) -> list[tuple[str, str, str]]:
-        """The record list, plus every signal a metric or figure uses (recorded once)."""
-        items: list[tuple[tuple, str]] = [
-            (("record", i), r) for i, r in enumerate(self.scn.record)]
-        if not self.scn.record:
-            items = [(("record",), f"{c}.{o}") for c in comps for o in comps[c].output_names]
+    def record(self, comps: dict[str, ComponentPlan]
+               ) -> tuple[list[tuple[str, str, str]], dict[str, int]]:
+        """The record list, plus every signal a metric or figure uses (recorded once), and the
+        ticks between rows of each (``record: {every: ...}``, per signal ``{signal, every}``)."""
+        spec = self.scn.record
+        base = ("record",) if isinstance(self.loc.data.get("record"), list) else (
+            "record", "signals")
+        default = 1
+        if spec.every is not None:
+            default = self._every(spec.every, ("record", "every"))
+        items: list[tuple[tuple, str, int]] = [
+            (base + (i,), r.signal, default if r.every is None
+             else self._every(r.every, base + (i, "every")))
+            for i, r in enumerate(spec.signals)]
+        if not spec.signals:
+            items = [(("record",), f"{c}.{o}", default) for c in comps
+                     for o in comps[c].output_names]
         for i, m in enumerate(self.scn.metrics):
-            items += [(("metrics", i, k), v) for k, v in (("a", m.a), ("b", m.b)) if v]
+            items += [(("metrics", i, k), v, 1) for k, v in (("a", m.a), ("b", m.b)) if v]
         for i, f in enumerate(self.scn.report.figures):
-            items += [(("report", "figures", i, "signals", j), s)
+            items += [(("report", "figures", i, "signals", j), s, 1)
                       for j, s in enumerate(f.signals)]
         out: dict[str, tuple[str, str, str]] = {}
-        for path, item in items:
+        every: dict[str, int] = {}
+        for path, item, m in items:
             ep = self.endpoint(item, comps, path, "output")
             if ep is not None:
                 comp, names = ep
-                out.update({f"{comp}.{n}": (comp, n, f"{comp}.{n}") for n in names})
-        return list(out.values())
+                for n in names:
+                    key = f"{comp}.{n}"
+                    if key not in out:
+                        out[key] = (comp, n, key)
+                        every[key] = m
+        return list(out.values()), {k: m for k, m in every.items() if m != 1}
+
+    def _every(self, seconds: float, path: tuple) -> int:
+        n = self.ticks(seconds, path, "record every")
+        if n == 0:
+            self.problem(path, f"record every must be at least one base step ({self.scn.step:g}"
+                         " s)")
+        return n or 1
 
     def events_vs_connections(self, events: list[Event], cons: list[Connection]) -> None:
         driven = {(c.dst, c.dst_var) for c in cons}
@@ -611,7 +636,7 @@ def build_plan(scn: Scenario, loc: Located) -> Plan:
     order = b.order(comps, cons)
     events = b.events(comps, n_ticks)
     b.events_vs_connections(events, cons)
-    record = b.record(comps)
+    record, record_every = b.record(comps)
     if b.problems:
         raise ScenarioError(b.problems)
     pos = {n: i for i, n in enumerate(order)}
@@ -621,4 +646,4 @@ def build_plan(scn: Scenario, loc: Located) -> Plan:
     unconnected = [f"{n}.{i}" for n, cp in comps.items() for i in cp.input_names
                    if (n, i) not in driven]
     return Plan(scn, scn.step, n_ticks, scn.master.algorithm, comps, order, cons, delays,
-                b.loops(comps, cons), events, record, unconnected, loc.source)
+                b.loops(comps, cons), events, record, unconnected, loc.source, record_every)

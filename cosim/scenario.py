@@ -69,6 +69,10 @@ class ComponentSpec(_Strict):
     parameters: dict[str, Any] = Field(default_factory=dict)
     seed: int | None = Field(None, description="overrides the seed derived from the scenario")
     logging: bool = Field(False, description="switch on the FMU's debug logging")
+    isolate: bool = Field(False, description="run the component in a child process, so that "
+                          "a crash or a hang ends the run with a message, not the master")
+    allow_nonfinite: bool = Field(False, description="let the component output NaN or inf "
+                                  "(by default a non-finite output stops the run)")
 
     @model_validator(mode="after")
     def _one_kind(self) -> ComponentSpec:
@@ -109,6 +113,34 @@ class EventSpec(_Strict):
         if v < 0:
             raise ValueError(f"an event time must be 0 s or later, found {v:g} s")
         return v
+
+
+class RecordItem(_Strict):
+    """One recorded signal at its own rate: ``{signal: plant.q, every: 10 ms}``."""
+
+    signal: str
+    every: Duration | None = Field(None, description="time between rows; default: the "
+                                   "record's every, else every tick")
+
+
+def _record_item(v: Any) -> Any:
+    return {"signal": v} if isinstance(v, str) else v
+
+
+RecordEntry = Annotated[RecordItem, BeforeValidator(_record_item)]
+
+
+class RecordSpec(_Strict):
+    """``record: {every: 10 ms, signals: [plant.q, {signal: human.r1, every: 1 ms}]}``; a plain
+    list is the same with every tick."""
+
+    every: Duration | None = None
+    signals: list[RecordEntry] = Field(default_factory=list, description="default: every "
+                                       "output of every component")
+
+
+def _record(v: Any) -> Any:
+    return {"signals": v} if isinstance(v, list) else v
 
 
 class MasterSpec(_Strict):
@@ -152,7 +184,8 @@ class Scenario(_Strict):
     connections: list[Annotated[ConnectionSpec, BeforeValidator(_connection)]] = Field(
         default_factory=list)
     events: list[EventSpec] = Field(default_factory=list)
-    record: list[str] = Field(default_factory=list)
+    record: Annotated[RecordSpec, BeforeValidator(_record)] = Field(
+        default_factory=RecordSpec)
     master: MasterSpec = Field(default_factory=MasterSpec)
     metrics: list[MetricSpec] = Field(default_factory=list)
     report: ReportSpec = Field(default_factory=ReportSpec)
@@ -449,6 +482,7 @@ def _short(text: str, n: int = 80) -> str:
 _NESTED: dict[str, type[BaseModel]] = {
     "components": ComponentSpec, "connections": ConnectionSpec, "events": EventSpec,
     "master": MasterSpec, "metrics": MetricSpec, "report": ReportSpec, "figures": FigureSpec,
+    "record": RecordSpec, "signals": RecordItem,
 }
 
 
