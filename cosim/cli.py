@@ -1,8 +1,9 @@
 """``exocosim`` command line: run, validate, inspect, build-fmus. Thin: handlers call library
 functions and turn exceptions into messages and exit codes.
 
-Exit codes: 0 success; 1 the run stopped early (FMU or block error; results kept); 2 bad
-input (scenario, FMU file, arguments); 130 interrupted by Ctrl-C (results kept).
+Exit codes: 0 success; 1 the run stopped early (FMU or block error, NaN, timeout, a component
+that hung, a write error; results kept); 2 bad input (scenario, FMU file, arguments, output
+folder); 130 interrupted by Ctrl-C, 143 by SIGTERM (results kept).
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--csv", action="store_true", help="also write signals.csv")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--jacobi", action="store_true", help="Jacobi instead of Gauss-Seidel")
+    r.add_argument("--folder", type=Path, default=None,
+                   help="write exactly this run folder (new) instead of one under --out")
+    _limits(r)
 
     v = sub.add_parser("validate", help="check a scenario without running it")
     v.add_argument("scenario", type=Path)
@@ -50,6 +54,7 @@ def _parser() -> argparse.ArgumentParser:
                    "local cluster of worker processes)")
     w.add_argument("--workers", type=int, default=None, help="local workers (default: cores)")
     w.add_argument("--out", type=Path, default=Path("results"))
+    _limits(w)
 
     c = sub.add_parser("check-plant", help="check a plant FMU against a plant contract")
     c.add_argument("fmu", help="path to a .fmu or a built-in FMU name")
@@ -69,6 +74,29 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _duration(text: str) -> float:
+    from .units import UnitError, seconds
+
+    try:
+        value = seconds(text)
+    except UnitError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, found {text!r}")
+    return value
+
+
+def _limits(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--timeout", type=_duration, default=None, metavar="DURATION",
+                   help="stop a run after this wall time (e.g. 10min); results kept, exit 1")
+    p.add_argument("--step-timeout", type=_duration, default=None, metavar="DURATION",
+                   help="end a run whose component does not return from one call within "
+                   "this time (a hung FMU), naming it; results kept, exit 1")
+    p.add_argument("--grace", type=_duration, default=5.0, metavar="DURATION",
+                   help="after Ctrl-C, SIGTERM or --timeout, how long a component call may "
+                   "take to return before the run is ended without it (default 5 s)")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
@@ -81,6 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     except FileNotFoundError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -89,8 +120,12 @@ def _run(args: argparse.Namespace) -> int:
     overrides = list(args.overrides)
     if args.jacobi:
         overrides.append("master.algorithm=jacobi")
+    from .interrupts import EXIT_CODES
+
     out = run(args.scenario, overrides, out=args.out, progress=not args.no_progress and None,
-              csv=args.csv)
+              csv=args.csv, folder=args.folder, timeout_s=args.timeout,
+              step_timeout_s=args.step_timeout, grace_s=args.grace, exit_on_hang=True,
+              crash_log=True)
     res = out.result
     print(f"results: {out.folder}")
     print(f"simulated {res.simulated_s:g} s in {res.wall_time_s:.2f} s "
@@ -103,15 +138,17 @@ def _run(args: argparse.Namespace) -> int:
     print(f"error: run incomplete, stopped at t = {res.stopped_at:g} s: {res.error}",
           file=sys.stderr)
     print("results up to the last complete tick are kept in the folder above", file=sys.stderr)
-    return 130 if res.error_kind == "interrupted" else 1
+    return EXIT_CODES.get(res.error_kind, 1)
 
 
 def _validate(args: argparse.Namespace) -> int:
     from .api import plan_scenario
+    from .results import describe_size
 
     plan = plan_scenario(args.scenario, list(args.overrides))
     print(f"{args.scenario}: ok ({len(plan.components)} components, "
           f"{len(plan.connections)} connections, {plan.n_ticks} ticks)")
+    print(f"a run {describe_size(plan)}")
     if args.plan:
         print(plan.describe())
     elif plan.unconnected:

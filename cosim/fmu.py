@@ -22,9 +22,9 @@ array is set at once, so its unconnected elements keep their start values.
 from __future__ import annotations
 
 import ctypes
+import itertools
 import logging
 import shutil
-import tempfile
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from . import tempdirs
 from .errors import FMUError, FMUFileError, ScenarioError
 
 log = logging.getLogger(__name__)
@@ -63,6 +64,22 @@ def guard_pythonfmu_exit(dll: Any) -> None:
     fn.restype, fn.argtypes = None, []
     _GUARDED[handle] = fn
     atexit.register(fn)
+#: FMI 2 log routing: componentEnvironment id -> the instance's _record_log
+_LOGGERS: dict[int, Any] = {}
+_LOG_IDS = itertools.count(1)
+_FMI2_LOGGER: Any = None
+
+
+def _fmi2_log(env: int | None, instance: bytes | None, status: int, category: bytes | None,
+              message: bytes | None) -> None:
+    record = _LOGGERS.get(env or 0)
+    if record is not None:
+        record(status, category, message)
+    else:  # an instance already closed, or a foreign one
+        name = instance.decode("utf-8", "replace") if instance else "?"
+        log.debug("FMU instance %s logged after it was closed: %s", name, message)
+
+
 _INT_TYPES = ("Integer", "Int32", "Int64", "Int16", "Int8", "UInt32", "UInt64", "UInt16",
               "UInt8", "Enumeration")
 
@@ -217,7 +234,7 @@ class FMUComponent:
         self.info = info
         self.fmi3 = info.fmi_version == "3.0"
         self.log_lines: deque[str] = deque(maxlen=50)
-        self._tmpdir = Path(tempfile.mkdtemp(prefix=f"exocosim-{name}-"))
+        self._tmpdir = tempdirs.make(name)  # removed in close(); by the next run after a crash
         self._fmu: Any = None
         self._instantiated = False
         self._initialized = False
@@ -283,11 +300,18 @@ class FMUComponent:
         )
 
 
-        def logger(env, instance, status, category, message):  # noqa: ANN001
-            self._record_log(status, category, message)
-
+        # One logger for every instance, routed by componentEnvironment: fmpy's proxy keeps a
+        # single global target (the last one given), so per-instance loggers sent every
+        # message to the newest instance and left the proxy pointing at a freed callback once
+        # that instance was gone.
+        global _FMI2_LOGGER
+        if _FMI2_LOGGER is None:
+            _FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_log)
+        self._log_id = next(_LOG_IDS)
+        _LOGGERS[self._log_id] = self._record_log
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _FMI2_LOGGER
+        cb.componentEnvironment = self._log_id
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -298,6 +322,9 @@ class FMUComponent:
             log.debug("fmpy logger proxy unavailable: %s", exc)
         self._callbacks = cb  # keep alive
         return cb
+
+    def _unroute_log(self) -> None:
+        _LOGGERS.pop(getattr(self, "_log_id", None), None)
 
     def _fmi3_logger(self) -> Any:
         def logger(env, status, category, message):  # noqa: ANN001
@@ -570,6 +597,7 @@ class FMUComponent:
                 self._instantiated = False
         finally:
             self._fmu = None
+            self._unroute_log()
             shutil.rmtree(self._tmpdir, ignore_errors=True)
 
     def __enter__(self) -> FMUComponent:

@@ -310,6 +310,7 @@ class Master:
                     j += 1
                     if j == chunk:
                         buf = rec.flush(0, j)
+                        chunk = rec.limit[0]
                         j = 0
                 else:
                     rec.tick(S, k + 1)
@@ -326,7 +327,7 @@ class Master:
             error, kind, done = f"interrupted by the user at t = {k * h:.6g} s", "interrupted", k
         except ExocosimError as exc:  # FMUError, BlockError, an event's value refused, a write
             bad = self._nonfinite(k)
-            error, kind, done = str(exc), type(exc).__name__, k
+            error, kind, done = str(exc), getattr(exc, "kind", None) or type(exc).__name__, k
             if bad is not None:  # the real cause came first: say it first
                 error, kind = f"{bad}; then {error}", "NonFiniteError"
         wall = time.perf_counter() - t_start

@@ -9,12 +9,15 @@ per-signal ``{signal: x, every: 10 ms}`` make others.
 Sinks: :class:`MemorySink` keeps the chunks (``exocosim.simulate``); the run folder's
 :class:`cosim.signal_log.LogSink` appends them to a file as they fill (``exocosim run``), so a
 run that is killed or crashes keeps all but the last chunk. A chunk holds at most
-:data:`CHUNK_BYTES` and :data:`CHUNK_ROWS`.
+:data:`CHUNK_BYTES` and :data:`CHUNK_ROWS`, and about :data:`CHUNK_WALL_S` of wall time: the
+first holds :data:`FIRST_ROWS` rows, and each flush sizes the next from the rows per second
+just measured (no clock is read per tick).
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -23,6 +26,9 @@ import numpy as np
 #: a chunk holds at most this many bytes and rows (rows are flushed when either is reached)
 CHUNK_BYTES = 4 * 1024 * 1024
 CHUNK_ROWS = 8192
+#: wall time a chunk should take to fill, and the rows of the first chunk
+CHUNK_WALL_S = 0.5
+FIRST_ROWS = 16
 
 
 @dataclass(frozen=True)
@@ -130,6 +136,8 @@ class Recorder:
             self.bufs.append(np.empty((n, len(g.columns))))
         self.fill = [0] * len(layout.groups)
         self.flushed = [0] * len(layout.groups)  # rows already given to the sink
+        self.limit = [min(FIRST_ROWS, len(b)) for b in self.bufs]  # rows of the next chunk
+        self.since = [time.perf_counter()] * len(layout.groups)
         self.lock = threading.Lock()
         self.closed = False
         self.failed = False
@@ -143,10 +151,10 @@ class Recorder:
 
     def single(self) -> tuple[np.ndarray, np.ndarray, int] | None:
         """``(index, buffer, chunk rows)`` when there is one group of every tick: the master
-        then copies row ``j`` itself and calls :meth:`flush` with ``j`` when the chunk is
-        full (see Master.run)."""
+        then copies row ``j`` itself and calls :meth:`flush` with ``j`` when ``j`` reaches the
+        chunk rows, which it then reads again from :attr:`limit` (see Master.run)."""
         if len(self.bufs) == 1 and self.layout.groups[0].every == 1:
-            return self.index[0], self.bufs[0], len(self.bufs[0])
+            return self.index[0], self.bufs[0], self.limit[0]
         return None
 
     def flush(self, group: int, n: int) -> np.ndarray:
@@ -168,6 +176,10 @@ class Recorder:
             self.bufs[group] = new
             self.flushed[group] = first + n
             self.fill[group] = 0
+            now = time.perf_counter()
+            rate = n / max(now - self.since[group], 1e-9)
+            self.since[group] = now
+            self.limit[group] = int(min(len(new), max(FIRST_ROWS, rate * CHUNK_WALL_S)))
             return new
 
     def tick(self, S: np.ndarray, ticks: int) -> None:
@@ -179,7 +191,7 @@ class Recorder:
             S.take(self.index[g], out=self.bufs[g][j])
             j += 1
             self.fill[g] = j
-            if j == len(self.bufs[g]):
+            if j >= self.limit[g]:
                 self.flush(g, j)
 
     def finish(self, ticks: int) -> None:

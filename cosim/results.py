@@ -263,7 +263,6 @@ def load(run_dir: str | Path, columns: list[str] | None = None) -> pd.DataFrame:
     Signals recorded at several rates are joined on time (a slower column is NaN between its
     rows). A folder whose run was killed or crashed has only the append log: its whole rows are
     read, and ``attrs['run']['recovered']`` says how far it got."""
-    import pandas as pd
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
