@@ -397,11 +397,34 @@ def _instantiate(cp: ComponentPlan, kind: str) -> Component:
     except ExocosimError:
         raise
     except Exception as exc:  # noqa: BLE001 - a binary that does not load, a bad archive
-        what = (f"FMU {cp.fmu_info.path}" if cp.fmu_info is not None
-                else f"block {cp.block.block_class.__qualname__}" if cp.block is not None
-                else kind)
+        if cp.fmu_info is not None:
+            raise ComponentError(f"component '{cp.name}' (FMU {cp.fmu_info.path}) could not be "
+                                 f"instantiated: {_binary_hint(cp.fmu_info.path, exc)}"
+                                 ) from exc
+        what = f"block {cp.block.block_class.__qualname__}" if cp.block is not None else kind
         raise ComponentError(f"component '{cp.name}' ({what}) could not be instantiated: "
                              f"{type(exc).__name__}: {exc}") from exc
+
+
+def _binary_hint(fmu: Path, exc: Exception) -> str:
+    """What is wrong with an FMU's binary, without the temporary folder it was unpacked to."""
+    import re
+    import zipfile
+
+    import fmpy
+
+    text = re.sub(r"\S*/(binaries/)", r"\1", str(exc))
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            platforms = sorted({n.split("/")[1] for n in z.namelist()
+                                if n.startswith("binaries/") and n.count("/") >= 2
+                                and not n.endswith("/")})
+    except (OSError, zipfile.BadZipFile):
+        platforms = []
+    if fmpy.platform not in platforms:
+        return (f"it has no binary for this platform ({fmpy.platform}); it has binaries for: "
+                f"{', '.join(platforms) or 'none'} ({text})")
+    return f"its binary does not load: {text}"
 
 
 def _gather(buf: np.ndarray, src: np.ndarray, u: np.ndarray, scale: np.ndarray | None,

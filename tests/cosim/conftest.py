@@ -30,3 +30,20 @@ def test_fmus(tmp_path_factory) -> dict[str, Path]:
 def blocks_file() -> str:
     """Path of the test blocks module, for 'file.py:Class' references in scenarios."""
     return str(Path(__file__).parent / "blocks_for_tests.py")
+
+
+@pytest.fixture(scope="session")
+def faulty(tmp_path_factory) -> dict:
+    """FMUs that fail on purpose: 'c' (C, see fmu_src/faulty.c; its modes by name in
+    'modes'), 'corrupt' and 'foreign' (broken copies of it), 'py' (pythonfmu,
+    fmu_src/exo_test_faulty_py.py)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "exocosim_test_faulty_fmus", Path(__file__).parent / "faulty_fmus.py")
+    faulty_fmus = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(faulty_fmus)
+    dest = tmp_path_factory.mktemp("faulty_fmus")
+    built = faulty_fmus.build(dest)
+    return {"c": built["faulty"], "corrupt": built["corrupt"], "foreign": built["foreign"],
+            "py": _build("exo_test_faulty_py.py", dest), "modes": faulty_fmus.MODES}

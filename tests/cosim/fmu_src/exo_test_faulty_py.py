@@ -1,6 +1,8 @@
 """Test FMU (pythonfmu) that misbehaves on purpose from t >= at_s: mode 1 raises in do_step,
 2 returns False, 3 outputs NaN, 4 calls os._exit(5), 5 busy-waits spin_s per step in Python
-(a slow plant, for interrupt tests). y = u + t otherwise."""
+(a slow plant, for interrupt tests), 6 refuses a non-finite input as a plant's solver would
+(returns False). y = u + t + h otherwise."""
+import math
 import os
 import time
 
@@ -28,6 +30,8 @@ class ExoTestFaultyPy(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         self.y = self.u + current_time + step_size
+        if self.mode == 6 and not math.isfinite(self.u):
+            return False
         if current_time < self.at_s:
             return True
         if self.mode == 1:
