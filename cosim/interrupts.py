@@ -68,6 +68,8 @@ class Stop:
     self_guarded: set[int] = field(default_factory=set)
     grace_s: float = 5.0
     step_timeout_s: float | None = None
+    #: Ctrl-C seen by the Python handler (the watchdog requests a stop for it too)
+    sigints: int = 0
 
     def request(self, kind: str, reason: str) -> None:
         """Ask the master to stop (the first request wins)."""
@@ -116,8 +118,10 @@ def guard(stop: Stop | None = None, *, timeout_s: float | None = None,
     rfd = wfd = None
     if main:
         def handler(signum: int, frame: object) -> None:
-            if stop.flag[0] and signum == signal.SIGINT and stop.kind == "interrupted":
-                raise KeyboardInterrupt  # a second Ctrl-C: now
+            if signum == signal.SIGINT:
+                stop.sigints += 1
+                if stop.sigints > 1:
+                    raise KeyboardInterrupt  # a second Ctrl-C: now
             stop.request(*_SIGNALS[signum])
 
         for sig in _SIGNALS:
