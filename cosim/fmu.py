@@ -314,12 +314,18 @@ class FMUComponent:
         cb.componentEnvironment = self._log_id
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
+        # fmpy's proxy formats the variadic message in C (vsnprintf). pythonfmu passes text
+        # that is already formatted (an exception's repr, the slave's own log lines) as the
+        # format, so a '%s' in it made vsnprintf read arguments that are not there: a segfault
+        # whenever a pythonfmu FMU raised with such text while logging was on. Its messages
+        # are taken as they are.
+        if "pythonfmu" not in self.info.generation_tool.lower():
+            try:
+                from fmpy.logging import addLoggerProxy
 
-            addLoggerProxy(ctypes.byref(cb))  # formats the variadic message in C
-        except Exception as exc:  # noqa: BLE001 - the proxy is optional; messages stay raw
-            log.debug("fmpy logger proxy unavailable: %s", exc)
+                addLoggerProxy(ctypes.byref(cb))
+            except Exception as exc:  # noqa: BLE001 - the proxy is optional; messages stay raw
+                log.debug("fmpy logger proxy unavailable: %s", exc)
         self._callbacks = cb  # keep alive
         return cb
 
@@ -569,7 +575,11 @@ class FMUComponent:
         self.stepper()(t, dt)
 
     def terminate(self) -> None:
-        if self._initialized:
+        """Leave step mode. Not after a Fatal status: then no FMI function may be called (FMI
+        2.0 section 2.1.3, FMI 3.0 section 2.2.3); pythonfmu 0.7 has released the slave's
+        Python object by then, and its fmi2Terminate called the freed object (a segfault that
+        came and went with the state of the heap)."""
+        if self._initialized and not self._fatal:
             self._initialized = False
             self._call("fmi3Terminate" if self.fmi3 else "fmi2Terminate", self._fmu.component)
 

@@ -195,3 +195,28 @@ def test_ctrl_c_with_a_hung_isolated_fmu_ends_the_child(tmp_path, faulty):
     assert ("interrupted by the user (SIGINT): component 'f' (isolated) did not return from "
             "its step from t = 0.2 s within 1 s; its process was ended") in err
     assert len(exocosim.load(folder)) == 201
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode, text", [
+    (1, "RuntimeError('raised on purpose at t = 0.05 s')"),
+    (7, "ValueError('bad value %s %s %s %s %s %n at t = 0.05 s (100%)')"),
+])
+def test_a_pythonfmu_fmu_that_raises_with_logging_on_never_crashes(tmp_path, faulty, mode,
+                                                                    text):
+    """Item 15. Two faults made this a segfault, one every time and one now and then: fmpy's
+    logger proxy formatted pythonfmu's already formatted text again ('%s' in an exception's
+    text read arguments that were not there), and fmi2Terminate was called on the Fatal
+    instance, whose Python object pythonfmu had released (a use after free: it crashed when the
+    memory had been reused, e.g. after the report was written)."""
+    f = {"fmu": str(faulty["py"]), "logging": True, "parameters": {"mode": mode, "at_s": 0.05}}
+    g = {"fmu": str(faulty["py"]), "logging": True}
+    for i in range(3):
+        (tmp_path / str(i)).mkdir()
+        proc, folder = start(tmp_path / str(i), scenario({"f": f, "g": g}, duration=0.1,
+                                                         connections=["f.y -> g.u"]))
+        rc, err = finish(proc)
+        assert rc == 1, err
+        assert "component 'f': fmi2DoStep returned Fatal at t = 0.05 s" in err
+        assert text in err and "WARNING cosim.fmu: f [Fatal]" in err
+        assert len(exocosim.load(folder)) == 51

@@ -1,7 +1,8 @@
 """Test FMU (pythonfmu) that misbehaves on purpose from t >= at_s: mode 1 raises in do_step,
 2 returns False, 3 outputs NaN, 4 calls os._exit(5), 5 busy-waits spin_s per step in Python
 (a slow plant, for interrupt tests), 6 refuses a non-finite input as a plant's solver would
-(returns False). y = u + t + h otherwise."""
+(returns False), 7 raises with printf conversions in the message ('%s %n', 100%). y = u + t + h
+otherwise."""
 import math
 import os
 import time
@@ -36,6 +37,8 @@ class ExoTestFaultyPy(Fmi2Slave):
             return True
         if self.mode == 1:
             raise RuntimeError(f"raised on purpose at t = {current_time:g} s")
+        if self.mode == 7:
+            raise ValueError(f"bad value %s %s %s %s %s %n at t = {current_time:g} s (100%)")
         if self.mode == 2:
             return False
         if self.mode == 3:
