@@ -424,7 +424,9 @@ def _binary_hint(fmu: Path, exc: Exception) -> str:
     if fmpy.platform not in platforms:
         return (f"it has no binary for this platform ({fmpy.platform}); it has binaries for: "
                 f"{', '.join(platforms) or 'none'} ({text})")
-    return f"its binary does not load: {text}"
+    if "shared library" in text:
+        return f"its binary does not load: {text}"
+    return f"{type(exc).__name__}: {text}"
 
 
 def _gather(buf: np.ndarray, src: np.ndarray, u: np.ndarray, scale: np.ndarray | None,

@@ -221,7 +221,7 @@ def frame(layout: Layout, arrays: list[np.ndarray]) -> Any:
 
     frames = []
     for g, data in zip(layout.groups, arrays):
-        t = np.arange(len(data)) * (g.every * layout.h)
+        t = np.arange(len(data)) * g.every * layout.h  # t = k h from the integer tick k
         frames.append(pd.DataFrame(data, index=pd.Index(t, name="t"), columns=list(g.columns)))
     if not frames:
         df = pd.DataFrame(index=pd.Index([0.0], name="t"))

@@ -121,11 +121,25 @@ def run_dir_for(plan: Plan, root: Path) -> Path:
     return out
 
 
+#: run.json is written padded to this size at the start, so that the last record fits in
+#: place when the disk has filled up during the run
+RECORD_RESERVE = 32 * 1024
+
+
 def _write_json(path: Path, record: dict) -> None:
-    """Write atomically (a crash leaves the old or the new file, never half of one)."""
+    """Write atomically (a crash leaves the old or the new file, never half of one); when the
+    disk is full, overwrite the reserved space of the old file in place instead."""
+    text = json.dumps(record, indent=2, default=str) + "\n"
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(record, indent=2, default=str))
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text.ljust(RECORD_RESERVE))
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        if not path.exists() or path.stat().st_size < len(text):
+            raise
+        with open(path, "r+") as f:
+            f.write(text.ljust(path.stat().st_size))
 
 
 class RunFolder:

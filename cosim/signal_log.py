@@ -75,7 +75,7 @@ class LogSink:
     def write(self, group: int, first_row: int, rows: np.ndarray) -> np.ndarray:
         fd = self.fds[group]
         g = self.layout.groups[group]
-        t = (np.arange(first_row, first_row + len(rows)) * (g.every * self.layout.h))
+        t = np.arange(first_row, first_row + len(rows)) * g.every * self.layout.h  # t = k h
         block = np.column_stack([t, rows]) if rows.shape[1] else t[:, None]
         data = memoryview(np.ascontiguousarray(block, dtype="<f8")).cast("B")
         done = 0
