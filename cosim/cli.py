@@ -62,7 +62,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--map", action="append", default=[], metavar="CONTRACT=FMU_NAME",
                    help="the FMU's name for a contract port (repeatable)")
 
-    k = sub.add_parser("compare", help="the metrics of several run folders side by side")
+    k = sub.add_parser("compare", help="several run folders side by side (a sweep folder "
+                       "stands for its variants): the parameters that differ, then the metrics")
     k.add_argument("runs", nargs="+", type=Path)
     k.add_argument("--csv", type=Path, default=None, help="also write the table as CSV")
 
@@ -218,10 +219,11 @@ def _check_plant(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .report import compare
+    from .compare import compare
 
     table = compare(args.runs)
-    print(table.to_markdown(floatfmt=".4g") if _has_tabulate() else table.to_string())
+    shown = table.map(lambda v: f"{v:.4g}" if isinstance(v, float) else v)
+    print(shown.to_markdown() if _has_tabulate() else shown.to_string())
     if args.csv:
         table.to_csv(args.csv)
     return 0

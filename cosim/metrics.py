@@ -90,8 +90,8 @@ def evaluate(df: pd.DataFrame, specs: list) -> pd.DataFrame:
 
 
 def _one(spec, a, b, dt, unit):  # noqa: ANN001, ANN202 - internal dispatch
-    if len(a) == 0:
-        return float("nan"), unit or ""
+    if len(a) == 0:  # an empty window (a shortened run): no value, the kind's unit
+        return float("nan"), {"lag": "s", "band_power_db": "dB"}.get(spec.kind, unit or "")
     if spec.kind in ("rmse", "lag") and b is None:
         raise ScenarioError(f"metric {spec.kind} of '{spec.a}' needs a reference 'b'")
     if spec.kind == "rmse":

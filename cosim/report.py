@@ -7,6 +7,7 @@ planner.r[1]]}`` draws r1, q and r2 of one direction in one panel, as the papers
 
 from __future__ import annotations
 
+import logging
 import re
 from pathlib import Path
 
@@ -15,6 +16,8 @@ import pandas as pd
 from .master import RunResult
 from .metrics import columns, evaluate
 from .plan import Plan
+
+log = logging.getLogger(__name__)
 
 
 def _slug(text: str) -> str:
@@ -73,10 +76,14 @@ def write_report(result: RunResult, plan: Plan, out_dir: Path) -> Path:
     if not table.empty:
         lines += ["## Metrics", "", "| metric | signal | reference | window | value | unit |",
                   "|---|---|---|---|---|---|"]
+        end = result.simulated_s
         for r in table.itertuples():
             window = _window(r.start_s, r.stop_s)
-            lines.append(f"| {r.metric} | {r.signal} | {r.reference} | {window} | "
-                         f"{r.value:.6g} | {r.unit} |")
+            value = _value(r.value, r.start_s, r.stop_s, end)
+            if value.startswith("n/a"):
+                log.warning("metric %s of %s: %s", r.metric, r.signal, value[4:-1])
+            lines.append(f"| {r.metric} | {r.signal} | {r.reference} | {window} | {value} | "
+                         f"{r.unit} |")
         lines.append("")
     if figs:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
@@ -89,6 +96,7 @@ def write_report(result: RunResult, plan: Plan, out_dir: Path) -> Path:
 
 
 def _window(start: float | None, stop: float | None) -> str:
+    start, stop = _given(start), _given(stop)
     if start is None and stop is None:
         return "all"
     a = "0" if start is None else f"{start:g}"
@@ -96,26 +104,18 @@ def _window(start: float | None, stop: float | None) -> str:
     return f"{a}-{b} s"
 
 
-def compare(run_dirs: list[Path]) -> pd.DataFrame:
-    """The metrics of several run folders side by side: one row per (metric, signal), one
-    column per run (named after its scenario). Runs without metrics.csv are skipped."""
-    import json
+def _given(x: float | None) -> float | None:
+    """A window bound as given (pandas turns a missing one into NaN)."""
+    return None if x is None or x != x else float(x)
 
-    tables = []
-    for d in run_dirs:
-        d = Path(d)
-        path = d / "metrics.csv"
-        if not path.exists():
-            raise FileNotFoundError(f"{d}: no metrics.csv (not a run folder, or a scenario "
-                                    "without metrics)")
-        name = json.loads((d / "run.json").read_text())["scenario"] if (
-            d / "run.json").exists() else d.name
-        t = pd.read_csv(path, keep_default_na=False)
-        t["run"] = name
-        tables.append(t)
-    if not tables:
-        return pd.DataFrame()
-    all_ = pd.concat(tables)
-    out = all_.pivot_table(index=["metric", "signal", "unit"], columns="run", values="value",
-                           sort=False)
-    return out[[t["run"].iloc[0] for t in tables]]
+
+def _value(value: float, start: float | None, stop: float | None, end: float) -> str:
+    """The metric's value, or why there is none."""
+    if value == value:
+        return f"{value:.6g}"
+    start, stop = _given(start), _given(stop)
+    if start is not None and start >= end:
+        return f"n/a (the window starts at {start:g} s; the run ended at {end:g} s)"
+    if stop is not None and stop > end:
+        return f"n/a (the window reaches past the end of the run, {end:g} s)"
+    return "n/a (too few samples in the window)"

@@ -102,10 +102,12 @@ def test_compare_runs_side_by_side(tmp_path, test_fmus, capsys):
     b = exocosim.run(p, ["osc.s=90", "name=stiffer"], out=tmp_path / "r", progress=False)
     assert main(["compare", str(a.folder), str(b.folder)]) == 0
     out = capsys.readouterr().out
-    assert "roundtrip" in out and "stiffer" in out
-    from cosim.report import compare
+    assert a.folder.name in out and b.folder.name in out
+    from cosim.compare import compare
 
     table = compare([a.folder, b.folder])
-    assert list(table.columns) == ["roundtrip", "stiffer"] and len(table) == 2
+    assert list(table.columns) == [a.folder.name, b.folder.name]
+    assert table.loc[("parameter", "components.osc.parameters.s", "")].tolist() == [30, 90]
+    assert table.loc[("parameter", "name", "")].tolist() == ["roundtrip", "stiffer"]
     ma = pd.read_csv(a.folder / "metrics.csv")
-    assert table["roundtrip"].iloc[0] == ma["value"].iloc[0]
+    assert table.loc[("rms", "osc.x", "")].iloc[0] == ma["value"].iloc[0]
