@@ -194,8 +194,11 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     table = sweep(args.scenario, grid(axes, args.seeds), out=args.out,
-                  scheduler=args.scheduler, workers=args.workers)
-    print(table.to_string(index=False))
+                  scheduler=args.scheduler, workers=args.workers, timeout_s=args.timeout,
+                  step_timeout_s=args.step_timeout, grace_s=args.grace)
+    shown = ["variant", "status", "exit_code", "folder", "real_time_factor", "error"]
+    print(table[shown].to_string(index=False))
+    print(f"summary: {table.attrs['folder']}/sweep.csv (and sweep.parquet)")
     return 0 if table["complete"].all() else 1
 
 
