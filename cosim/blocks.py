@@ -20,7 +20,7 @@ import numpy as np
 from .block import Block, BlockParams, Port, PortSpec
 from .classpath import ClassPathError, resolve_class
 from .errors import BlockError, ScenarioError
-from .fmu import Variable
+from .fmu_info import Variable
 
 if TYPE_CHECKING:
     from .plan import ComponentPlan

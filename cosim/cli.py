@@ -98,6 +98,8 @@ def _run(args: argparse.Namespace) -> int:
     report = out.folder / "report.md"
     if report.exists():
         print(f"report:  {report}")
+    if res.reason:
+        print(f"stopped early: {res.reason} (the run is complete up to there)")
     if res.complete:
         return 0
     print(f"error: run incomplete, stopped at t = {res.stopped_at:g} s: {res.error}",

@@ -74,5 +74,22 @@ class FMUError(ExocosimError, RuntimeError):
         super().__init__(f"component '{component}': {function} returned {name}{at}{more}")
 
 
+class Terminated(ExocosimError):
+    """An FMU asked to stop the simulation (FMI 2 Discard with fmi2Terminated, FMI 3
+    terminateSimulation). Not a failure: the run ends complete at ``time``. ``target`` is the
+    end of the step that was asked for; ``time < target`` means the step was cut short."""
+
+    def __init__(self, component: str, time: float, target: float):
+        self.component = component
+        self.time = float(time)
+        self.target = float(target)
+        super().__init__(f"terminated by {component} at t = {self.time:.6g} s")
+
+    @property
+    def step_complete(self) -> bool:
+        """The FMU reached the end of the step it was asked for (within 1e-9 relative)."""
+        return self.time >= self.target - 1e-9 * max(1.0, abs(self.target))
+
+
 class BuildError(ExocosimError, RuntimeError):
     """Building a built-in FMU failed (no compiler, compile error, packaging error)."""

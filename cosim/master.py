@@ -13,7 +13,11 @@ it directly) and runs the tick loop. Per tick ``k`` (time ``t = k * h``):
    ``(k + 1) * h``). Row 0 holds the values after initialization.
 
 A run stopped by Ctrl-C, or by an FMU or block error, keeps every row up to the last complete
-tick and is marked incomplete; :class:`RunResult` carries where and why.
+tick and is marked incomplete; :class:`RunResult` carries where and why. An FMU that asks to
+stop (:class:`~cosim.errors.Terminated`) ends the run complete, with the reason
+``terminated by <component> at t = ...``: if it reached the end of its step, the tick is
+finished (the components after it step) and recorded; if it stopped inside the step, the rows
+end at the tick before.
 """
 
 from __future__ import annotations
@@ -29,8 +33,9 @@ import pandas as pd
 
 from .blocks import BlockComponent
 from .component import Component
-from .errors import ExocosimError
+from .errors import ExocosimError, Terminated
 from .fmu import FMUComponent
+from .me import MEComponent
 from .plan import ComponentPlan, Plan
 
 log = logging.getLogger(__name__)
@@ -41,6 +46,7 @@ TIME_EVERY = 8
 #: how each kind of component (ComponentPlan.kind) is instantiated from its description
 KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
     "fmu": FMUComponent.from_plan,
+    "me": MEComponent.from_plan,
     "block": BlockComponent.from_plan,
 }
 
@@ -60,6 +66,8 @@ class RunResult:
     units: dict[str, str | None]
     rates_hz: dict[str, float]
     info: dict[str, Any] = field(default_factory=dict)
+    #: why a complete run ended before its duration (an FMU asked to stop), else None
+    reason: str | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -186,7 +194,7 @@ class Master:
         events = plan.events
         n_ev, ev_i = len(events), 0
         bar = _progress(progress, n, plan.scenario.name)
-        error = kind = None
+        error = kind = reason = None
         k = 0
         perf = time.perf_counter_ns
         take = np.take
@@ -224,17 +232,47 @@ class Master:
             k = n
         except KeyboardInterrupt:
             error, kind = f"interrupted by the user at t = {k * h:.6g} s", "interrupted"
+        except Terminated as exc:  # an FMU asked to stop: complete, up to where it got
+            reason = str(exc)
+            if exc.step_complete and self._complete_tick(k, exc.component, entries, read):
+                take(self.S, rec_idx, out=rec[k + 1])
+                k += 1
         except ExocosimError as exc:  # FMUError, BlockError, an event's value refused
             error, kind = str(exc), type(exc).__name__
         wall = time.perf_counter() - t_start
         if bar is not None:
             bar.close()
         complete = error is None
-        rows = n + 1 if complete else k + 1
+        rows = k + 1
         ticks = rows - 1
         steps = [-(-ticks // e[0]) for e in entries]  # ceil: steps each component made
         busy_s = [b * 1e-9 * (s / c if c else 0.0) for b, s, c in zip(busy, steps, timed)]
-        return self._result(rec[:rows], rows, complete, error, kind, wall, busy_s)
+        res = self._result(rec[:rows], rows, complete, error, kind, wall, busy_s)
+        if reason is not None:
+            res.reason, res.stopped_at = reason, res.simulated_s
+            log.info("%s", reason)
+        return res
+
+    def _complete_tick(self, k: int, stopped: str, entries: list, read: np.ndarray) -> bool:
+        """Step the components after ``stopped`` that are due at tick ``k``, so that the tick
+        in which ``stopped`` reached the end of its step and asked to stop is whole. False if
+        one of them cannot finish it."""
+        t = k * self.plan.h
+        start = self.plan.order.index(stopped) + 1
+        for period, gather, src, u, scale, offset, step, dt, _ in entries[start:]:
+            if k % period:
+                continue
+            if gather:
+                _gather(read, src, u, scale, offset)
+            try:
+                step(t, dt)
+            except Terminated as exc:
+                if not exc.step_complete:
+                    return False
+            except ExocosimError as exc:
+                log.warning("finishing the last tick after %s stopped: %s", stopped, exc)
+                return False
+        return True
 
     def _result(self, data: np.ndarray, rows: int, complete: bool, error: str | None,
                 kind: str | None, wall: float, busy: list[float]) -> RunResult:
@@ -242,6 +280,9 @@ class Master:
         names = [full for _, _, full in plan.record]
         t = np.arange(rows) * plan.h
         df = pd.DataFrame(data, index=pd.Index(t, name="t"), columns=names)
+        typed = {c: d for c, d in plan.record_dtypes.items() if d != "float64"}
+        if typed:  # Integer, Enumeration and Boolean signals keep their type
+            df = df.astype(typed)
         units = {full: plan.components[c].variables[v].unit for c, v, full in plan.record}
         rates = {full: 1.0 / (plan.components[c].period_ticks * plan.h)
                  for c, _, full in plan.record}

@@ -34,14 +34,14 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
-from . import units
+from . import signal_types, units
 from .block import OldStyleBlockError
 from .blocks import BlockDescription, describe_block, resolve_block_class
 from .errors import ExocosimError, Problem, ScenarioError
-from .fmu import FMUInfo, Variable
+from .fmu_info import FMUInfo, Variable
 from .scenario import Located, Scenario, pydantic_errors
 
-_ELEM = re.compile(r"^(.*)\[(\d+)\]$")
+_ELEM = re.compile(r"^(.*)\[([\d,]+)\]$")
 #: relative tolerance when checking that a period or event time lies on the tick grid
 GRID_TOL = 1e-9
 #: an event value that was refused (a problem is recorded)
@@ -53,7 +53,7 @@ class ComponentPlan:
     """One component as described: what :data:`cosim.master.KINDS` instantiates from."""
 
     name: str
-    kind: str  # "fmu" | "block": the key of cosim.master.KINDS
+    kind: str  # "fmu" (co-simulation) | "me" (model exchange) | "block": cosim.master.KINDS
     index: int  # declaration order
     period_ticks: int
     period_s: float
@@ -67,6 +67,8 @@ class ComponentPlan:
     fmu_info: FMUInfo | None = None
     start_values: dict[str, Any] = field(default_factory=dict)
     logging: bool = False
+    #: model exchange: relative tolerance of the integrator
+    tolerance: float | None = None
     #: blocks: the class, validated Params and declared ports
     block: BlockDescription | None = None
 
@@ -110,6 +112,13 @@ class Plan:
     record: list[tuple[str, str, str]]  # (component, variable, full name)
     unconnected: list[str]
     source: Path | None
+
+    @property
+    def record_dtypes(self) -> dict[str, str]:
+        """Recorded column -> numpy dtype (:data:`cosim.signal_types.DTYPE`): Integer,
+        Enumeration and Boolean signals travel as float64 and are recorded with their type."""
+        return {full: signal_types.dtype(self.components[c].variables[v])
+                for c, v, full in self.record}
 
     def describe(self) -> str:
         """The execution order and, per connection, its delay in ticks (``exocosim validate
@@ -192,7 +201,8 @@ def derive_seed(seed: int, name: str) -> int:
 
 
 def expand(name: str, variables: dict[str, Any]) -> list[str] | None:
-    """``q`` -> ``[q]`` if scalar, else ``[q[1], .., q[n]]``; None when absent."""
+    """``q`` -> ``[q]`` if scalar, else its elements ``[q[1], .., q[n]]`` (``A[1,1], A[1,2],
+    ..`` row-major for an FMI 3 matrix); None when absent."""
     if name in variables:
         return [name]
     out = []
@@ -200,6 +210,10 @@ def expand(name: str, variables: dict[str, Any]) -> list[str] | None:
     while f"{name}[{i}]" in variables:
         out.append(f"{name}[{i}]")
         i += 1
+    if not out and f"{name}[1,1]" in variables:
+        prefix = name + "["
+        out = [n for n in variables if n.startswith(prefix) and _ELEM.match(n)
+               and _ELEM.match(n).group(1) == name]
     return out or None
 
 
@@ -266,28 +280,60 @@ class _Builder:
                          f"step ({self.scn.step:g} s)")
         return n or 1
 
-    def _fmu(self, name: str, spec: Any, path: tuple, index: int, seed: int) -> ComponentPlan:
+    def _fmu(self, name: str, spec: Any, path: tuple, index: int, seed: int
+             ) -> ComponentPlan | None:
         fmu_path = self._fmu_path(spec, path)
         if fmu_path is None:
             return None
         info = FMUInfo.read(fmu_path)
-        variables = info.variables
+        interface = self._interface(info, spec, path)
+        if interface is None:
+            return None
+        info.check_runnable(interface)
         starts: dict[str, Any] = {}
         params = dict(spec.parameters)
-        if "seed" in variables and "seed" not in params:
+        if "seed" in info.variables and "seed" not in params:
             params["seed"] = seed
         period = self._period(spec, self.scn.step, path, name)
-        if "step_s" in variables and "step_s" not in params:
+        if "step_s" in info.variables and "step_s" not in params:
             # exocosim convention: an FMU that designs itself for its step (the signal FMUs'
             # filters) gets the period it will be stepped with
             params["step_s"] = period * self.scn.step
+        # structural parameters first: they size the arrays (FMI 3.0 section 2.4.7.1.3)
+        structural = [p for p in params if p in info.variables
+                      and info.variables[p].causality == "structuralParameter"]
+        for pname in structural:
+            self._fmu_value(name, info.variables, pname, params[pname],
+                            path + ("parameters", pname), starts)
+        info = info.resolve({p: starts[p] for p in structural if p in starts})
         for pname, value in params.items():
-            self._fmu_value(name, variables, pname, value, path + ("parameters", pname), starts)
-        outputs = [v.name for v in info.by_causality("output")]
-        inputs = [v.name for v in info.by_causality("input")]
-        return ComponentPlan(name, "fmu", index, period, period * self.scn.step, seed, variables,
-                             outputs, inputs, fmu_info=info, start_values=starts,
-                             logging=spec.logging)
+            if pname not in structural:
+                self._fmu_value(name, info.variables, pname, value,
+                                path + ("parameters", pname), starts)
+        outputs = [v.name for v in info.signals("output")]
+        inputs = [v.name for v in info.signals("input")]
+        return ComponentPlan(name, "fmu" if interface == "cs" else "me", index, period,
+                             period * self.scn.step, seed, info.variables, outputs, inputs,
+                             fmu_info=info, start_values=starts, logging=spec.logging,
+                             tolerance=spec.tolerance)
+
+    def _interface(self, info: FMUInfo, spec: Any, path: tuple) -> str | None:
+        """"cs" or "me": the interface asked for (``interface:``), or co-simulation when the
+        FMU has it."""
+        names = {"cs": "co-simulation", "me": "model-exchange"}
+        has = ", ".join(names[k] for k in info.identifiers)
+        want = {"co-simulation": "cs", "model-exchange": "me"}.get(spec.interface)
+        if want is None:
+            want = "cs" if "cs" in info.identifiers else "me"
+        elif want not in info.identifiers:
+            self.problem(path + ("interface",), f"the FMU has no {spec.interface} interface; "
+                         f"it has: {has}")
+            return None
+        if want == "cs" and spec.tolerance is not None:
+            self.problem(path + ("tolerance",), "tolerance is the model-exchange integrator's; "
+                         "this component runs the FMU's co-simulation interface (set "
+                         "interface: model-exchange, or remove tolerance)")
+        return want
 
     def _fmu_path(self, spec: Any, path: tuple) -> Path | None:
         ref = spec.fmu
@@ -316,14 +362,14 @@ class _Builder:
             self.problem(path, f"component '{comp}' has no variable '{pname}'"
                          + closest(pname, _base_names(variables)))
             return
-        values = value if isinstance(value, list) else [value]
+        values = signal_types.flatten(value) if isinstance(value, list) else [value]
         if len(names) != len(values):
             self.problem(path, f"'{pname}' has {len(names)} element(s), found {len(values)} "
                          "value(s)")
             return
         for n, v in zip(names, values):
             var = variables[n]
-            settable = var.causality in ("parameter", "input") or (
+            settable = var.causality in ("parameter", "input", "structuralParameter") or (
                 var.causality not in ("output", "independent", "calculatedParameter")
                 and var.initial in ("exact", "approx") and var.variability != "constant")
             if not settable:
@@ -336,28 +382,20 @@ class _Builder:
                 starts[n] = typed
 
     def _typed(self, var: Variable, value: Any, path: tuple) -> Any:
+        """``value`` as the Python value of ``var``'s type, inside its declared bounds; None
+        (and a problem) if it is not."""
         try:
-            if var.type == "Real":
-                out = units.parse_quantity(value, var.unit, where=".".join(map(str, path)))
-                if isinstance(out, bool) or not isinstance(out, (int, float)):
-                    raise ValueError(f"expected a number{' in ' + var.unit if var.unit else ''}"
-                                     f", found {value!r}")
-                return float(out)
-            if var.type == "Integer":
-                if isinstance(value, bool) or not float(value).is_integer():
-                    raise ValueError(f"expected an integer, found {value!r}")
-                return int(value)
-            if var.type == "Boolean":
-                if not isinstance(value, bool):
-                    raise ValueError(f"expected true or false, found {value!r}")
-                return value
-            if var.type == "String":
-                return str(value)
+            out = signal_types.typed_value(var, value, ".".join(map(str, path)))
         except (ValueError, TypeError, ExocosimError) as exc:
             self.problem(path, f"'{var.name}': {exc}")
             return None
-        self.problem(path, f"'{var.name}' has type {var.type}, which cannot be set")
-        return None
+        if isinstance(out, (int, float)) and not isinstance(out, bool) and (
+                (var.min is not None and out < var.min)
+                or (var.max is not None and out > var.max)):
+            self.problem(path, f"'{var.name}' = {out!r} is outside the range declared by the "
+                         f"FMU: min = {var.min}, max = {var.max}")
+            return None
+        return out
 
     def _block(self, name: str, spec: Any, path: tuple, index: int, seed: int
                ) -> ComponentPlan | None:
@@ -426,10 +464,11 @@ class _Builder:
             self.problem(path, f"'{comp}.{wrong[0]}' has causality '{found}'; a connection "
                          f"{rule}")
             return None
-        bad_type = [n for n in names if cp.variables[n].type != "Real"]
+        bad_type = [n for n in names if cp.variables[n].kind not in signal_types.SIGNAL_KINDS]
         if bad_type:
             self.problem(path, f"'{comp}.{bad_type[0]}' is {cp.variables[bad_type[0]].type}; "
-                         "only Real signals are connected")
+                         "only Real, Integer, Enumeration and Boolean signals are connected "
+                         "and recorded (String, Binary and Clock variables are not)")
             return None
         return comp, names
 
@@ -456,6 +495,12 @@ class _Builder:
                     except units.UnitError as exc:
                         self.problem(path, str(exc))
                         break
+                why = signal_types.connection_problem(
+                    comps[sc].variables[sn], comps[dc].variables[dn],
+                    plain=scale * spec.gain == 1.0 and spec.offset == 0.0)
+                if why is not None:
+                    self.problem(path, f"cannot connect '{sc}.{sn}' -> '{dc}.{dn}': {why}")
+                    break
                 key = (dc, dn)
                 if key in driven:
                     self.problem(path, f"input '{dc}.{dn}' is already driven by {driven[key]}")
@@ -622,3 +667,4 @@ def build_plan(scn: Scenario, loc: Located) -> Plan:
                    if (n, i) not in driven]
     return Plan(scn, scn.step, n_ticks, scn.master.algorithm, comps, order, cons, delays,
                 b.loops(comps, cons), events, record, unconnected, loc.source)
+

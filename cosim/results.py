@@ -82,6 +82,7 @@ def write_run(result: RunResult, plan: Plan, out_dir: Path, *, csv: bool = False
         "stopped_at_s": result.stopped_at,
         "error": result.error,
         "error_kind": result.error_kind,
+        "terminated": result.reason,
         "seed": plan.scenario.seed,
         "component_seeds": {n: cp.seed for n, cp in plan.components.items()},
         "step_s": plan.h,

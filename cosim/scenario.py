@@ -66,6 +66,12 @@ class ComponentSpec(_Strict):
     parameters: dict[str, Any] = Field(default_factory=dict)
     seed: int | None = Field(None, description="overrides the seed derived from the scenario")
     logging: bool = Field(False, description="switch on the FMU's debug logging")
+    interface: Literal["auto", "co-simulation", "model-exchange"] = Field(
+        "auto", description="which interface of the FMU runs; auto: co-simulation if the FMU "
+        "has it, else model exchange")
+    tolerance: float | None = Field(None, gt=0, lt=1, description="model exchange: relative "
+                                    "tolerance of the integrator (default: the FMU's default "
+                                    "experiment, else 1e-6)")
 
     @model_validator(mode="after")
     def _one_kind(self) -> ComponentSpec:
