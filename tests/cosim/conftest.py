@@ -30,3 +30,20 @@ def test_fmus(tmp_path_factory) -> dict[str, Path]:
 def blocks_file() -> str:
     """Path of the test blocks module, for 'file.py:Class' references in scenarios."""
     return str(Path(__file__).parent / "blocks_for_tests.py")
+
+
+@pytest.fixture(scope="session")
+def c_fmu(tmp_path_factory):
+    """``c_fmu(name, version)``: path of a test C FMU of tests/cosim/c_fmus.py, built once per
+    session into pytest's temporary folder."""
+    from c_fmus import build
+
+    dest = tmp_path_factory.mktemp("c_fmus")
+    built: dict[tuple[str, str], Path] = {}
+
+    def get(name: str, version: str) -> Path:
+        if (name, version) not in built:
+            built[(name, version)] = build(name, version, dest)
+        return built[(name, version)]
+
+    return get
