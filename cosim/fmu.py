@@ -168,6 +168,12 @@ class FMUInstance:
         self.check(status, fname)
         return status
 
+    def raw_call(self, fname: str, *args: Any) -> int:
+        """Call ``fname`` without fmpy's argtypes (arguments already C values); checked."""
+        status = raw_function(self.fmu.dll, fname)(*args)
+        self.check(status, fname)
+        return status
+
     def check(self, status: int, fname: str, time: float | None = None) -> None:
         if status >= 4:
             self._fatal = True
@@ -230,7 +236,7 @@ class FMUInstance:
     def _set(self, type_: str, vrs: list[int], values: list[Any]) -> None:
         vr = (ctypes.c_uint32 * len(vrs))(*vrs)
         if type_ == "Binary":
-            return fmi3.set_binary(self.call, self.c, vr, [_binary(v) for v in values])
+            return fmi3.set_binary(self.raw_call, self.c, vr, [_binary(v) for v in values])
         call = self.calls.TYPES.get(type_)
         if call is None:
             raise ScenarioError(f"component '{self.name}': type {type_} cannot be set")
@@ -240,7 +246,7 @@ class FMUInstance:
     def _get(self, type_: str, vrs: list[int], n: int) -> list[Any]:
         vr = (ctypes.c_uint32 * len(vrs))(*vrs)
         if type_ == "Binary":
-            return fmi3.get_binary(self.call, self.c, vr, n)
+            return fmi3.get_binary(self.raw_call, self.c, vr, n)
         call = self.calls.TYPES[type_]
         buf = (call.ctype * n)()
         self.call(call.get, *self.calls.io_args(self.c, vr, len(vrs), buf, n))

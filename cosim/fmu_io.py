@@ -102,7 +102,7 @@ class TypedIO:
         runs = [(r.fn, r.args, r.view, r.start, r.stop, r.fname,
                  r.type in ("Int64", "UInt64")) for r in self.typed]
         buf, check = self.buf, self.comp.check
-        name = self.comp.name
+        name, names = self.comp.name, self.names
 
         def pull(t: float) -> None:
             for fn, args, view, a, b, fname, wide in runs:
@@ -110,8 +110,10 @@ class TypedIO:
                 if s > 1:
                     check(s, fname, t)
                 if wide and (view.max() > EXACT_INT or view.min() < -EXACT_INT):
-                    raise FMUError(name, fname, 3, t, "an output beyond 2**53 in magnitude, "
-                                   "which the float64 signal vector cannot carry exactly")
+                    i = int(np.argmax(np.abs(view.astype(float))))
+                    raise FMUError(name, fname, 3, t, f"'{names[a + i]}' = {view[i]} is beyond "
+                                   "2**53 in magnitude, which the float64 signal vector cannot "
+                                   "carry exactly")
                 buf[a:b] = view
         return pull
 

@@ -36,8 +36,15 @@ def blocks_file() -> str:
 def c_fmu(tmp_path_factory):
     """``c_fmu(name, version)``: path of a test C FMU of tests/cosim/c_fmus.py, built once per
     session into pytest's temporary folder."""
-    from c_fmus import build
+    import importlib.util
+    import sys
 
+    spec = importlib.util.spec_from_file_location("exocosim_test_c_fmus",
+                                                  Path(__file__).parent / "c_fmus.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    build = module.build
     dest = tmp_path_factory.mktemp("c_fmus")
     built: dict[tuple[str, str], Path] = {}
 
