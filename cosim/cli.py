@@ -134,18 +134,31 @@ def _fmu_arg(text: str) -> Path:
 
 
 def _inspect(args: argparse.Namespace) -> int:
+    from .errors import FMUFileError
     from .fmu import FMUInfo
 
     info = FMUInfo.read(_fmu_arg(args.fmu))
     print(f"{info.model_name}  FMI {info.fmi_version}  ({info.generation_tool})")
     if info.description:
         print(info.description)
-    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<8} {'unit':<10} start")
-    order = {"input": 0, "output": 1, "parameter": 2}
-    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 3), v.vr,
+    names = {"cs": "co-simulation", "me": "model exchange"}
+    print(f"interfaces: {', '.join(names[k] for k in info.identifiers)}; binaries: "
+          f"{', '.join(info.platforms) or 'none'}{'; C sources' if info.has_sources else ''}")
+    for kind in info.identifiers:
+        try:
+            info.check_runnable(kind)
+        except FMUFileError as exc:
+            print(f"cannot run here: {exc}")
+            break
+    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<11} {'unit':<10} start")
+    order = {"input": 0, "output": 1, "structuralParameter": 2, "parameter": 3}
+    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 4), v.vr,
                                                             v.index)):
-        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<8} "
+        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<11} "
               f"{v.unit or '':<10} {'' if v.start is None else v.start}")
+    for name, (shape, dims) in info.array_shapes.items():
+        print(f"array {name}[{','.join(dims)}] = {'x'.join(map(str, shape))} elements "
+              f"{name}[{','.join('1' for _ in shape)}]..{name}[{','.join(map(str, shape))}]")
     return 0
 
 

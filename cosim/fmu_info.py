@@ -105,6 +105,10 @@ class FMUInfo:
     has_sources: bool = False
     #: SHA-256 of the .fmu file as it was read (for the run record)
     sha256: str = ""
+    #: FMI 3 arrays: name -> (shape, each dimension as declared: a number or the name of its
+    #: structural parameter)
+    array_shapes: dict[str, tuple[tuple[int, ...], tuple[str, ...]]] = field(
+        default_factory=dict)
     _arrays: list[_ArraySpec] = field(default_factory=list, repr=False)
     _scalars: list[tuple[int, Variable]] = field(default_factory=list, repr=False)
     _outputs: list[tuple[int, list[str] | None]] = field(default_factory=list, repr=False)
@@ -200,11 +204,13 @@ class FMUInfo:
         if unknown:
             raise FMUFileError(f"{self.path}: no structural parameter {', '.join(unknown)}")
         placed: list[tuple[int, list[Variable]]] = [(o, [v]) for o, v in self._scalars]
+        shapes = {}
         for arr in self._arrays:
-            shape = []
+            shape, named = [], []
             for fixed, vr in arr.dims:
                 if fixed is not None:
                     shape.append(fixed)
+                    named.append(str(fixed))
                     continue
                 par = scalars.get(vr)
                 if par is None:
@@ -213,13 +219,15 @@ class FMUInfo:
                                        "variable of the FMU")
                 value = structural.get(par.name, par.start)
                 shape.append(int(value))
+                named.append(par.name)
+            shapes[arr.base_name] = (tuple(shape), tuple(named))
             placed.append((arr.order, _elements(arr, shape)))
         variables = {v.name: v for _, vs in sorted(placed, key=lambda p: p[0]) for v in vs}
         for vr, deps in self._outputs:
             for var in variables.values():
                 if var.vr == vr and var.causality == "output":
                     var.depends_on = deps
-        return dataclasses.replace(self, variables=variables)
+        return dataclasses.replace(self, variables=variables, array_shapes=shapes)
 
     # -- what the master uses ----------------------------------------------------------------
     def check_runnable(self, interface: str) -> None:
@@ -265,7 +273,7 @@ def _elements(arr: _ArraySpec, shape: list[int]) -> list[Variable]:
     if len(starts) == 1:
         starts = starts * n
     if len(starts) != n:
-        log.warning("%s: %d start values for %d elements; elements start at 0",
+        log.debug("%s: %d start values for %d elements; elements start at 0",
                     arr.base_name, len(starts), n)
         starts = [None] * n
     out = []

@@ -191,3 +191,23 @@ class SetupCounter(Block):
 
     def step(self, t: float) -> None:
         self.y.v[:] = self.p.gain * self.u.v
+
+
+class Step2(Block):
+    """Two signals for the state-space FMU: y = [sin(5 t), 1 for t >= 0.05 s else 0]."""
+
+    class Params(BlockParams):
+        pass
+
+    period_s = 0.001
+
+    @classmethod
+    def ports(cls, p):
+        return [Output("y", 2, None)]
+
+    def setup(self) -> None:
+        self.y = self.outputs["y"]
+
+    def step(self, t: float) -> None:
+        self.y.v[0] = np.sin(5.0 * t)
+        self.y.v[1] = 1.0 if t >= 0.05 else 0.0
