@@ -53,6 +53,8 @@ class ExudynArm:
     sea: int
     n_q: int
     n: int
+    #: the friction-and-stop connector of each active joint (None where it has no law)
+    joint_forces: list[int | None]
 
 
 def import_exudyn() -> Any:
@@ -86,10 +88,11 @@ def build_exudyn(model: SeaArmModel, q0: np.ndarray, qd0: np.ndarray, theta0: np
     ground = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     m_ground = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
     v_s = p.friction_sign_velocity_rad_s
+    joint_forces: list[int | None] = []
     for i, j in zip(chain.active_index, p.active_joints):
         law = _joint_law(p, j, friction, stops)
-        if law is not None:
-            _coordinate_force(exu, ii, mbs, m_ground, link_node, i, law, v_s)
+        joint_forces.append(None if law is None else
+                            _coordinate_force(exu, ii, mbs, m_ground, link_node, i, law, v_s))
     if chain.j0_index is not None:
         # preload f0: the spring holds the girdle against gravity at the rest pose
         law = (0.0, 0.0, 0.0, p.j0_stiffness_nm_per_rad, model.j0_preload_nm,
@@ -98,7 +101,7 @@ def build_exudyn(model: SeaArmModel, q0: np.ndarray, qd0: np.ndarray, theta0: np
                p.stop_damping_nms_per_rad if stops else 0.0)
         _coordinate_force(exu, ii, mbs, m_ground, link_node, chain.j0_index, law, v_s)
     mbs.Assemble()
-    return ExudynArm(sc, mbs, tree, link_node, rotor_node, sea, n_q, n)
+    return ExudynArm(sc, mbs, tree, link_node, rotor_node, sea, n_q, n, joint_forces)
 
 
 def _tree(exu: Any, ii: Any, mbs: Any, node: int, chain: Chain) -> int:
