@@ -46,7 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from controllers.adaptive import AdaptiveController  # noqa: E402
 from controllers.bmflc import BMFLCBlock  # noqa: E402
 from controllers.ekf import EKFKinematics  # noqa: E402
-from plant.wrist_model import WristModel  # noqa: E402
+from plant.wrist import WristModel  # noqa: E402
 
 ADAPTED = ["hand_Ixx", "hand_Iyy", "hand_Izz", "K_rud", "K_fe", "D_rud", "D_fe"]
 FIG8 = {"K1": 4.0, "R": 0.0625, "Gamma_inv": 1.0, "Gamma_scaling": "nominal",

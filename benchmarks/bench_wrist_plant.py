@@ -1,5 +1,5 @@
 """Cost of the wrist plant at 1 ms communication steps: the ``wrist_plant`` FMU against the
-Exudyn model stepped directly (plant.wrist.WristStepper), in the same process and run.
+Exudyn model stepped directly (plant.wrist.stepper.WristStepper), in the same process and run.
 
 Both do the same work per step: set the 8 inputs (they change every step, as tremor and
 disturbance torques do), advance 1 ms, read the 9 outputs (q, qd, theta, thetad and the
@@ -118,7 +118,8 @@ class FMUPath:
 
 
 class DirectPath:
-    """The Exudyn model stepped with plant.wrist.WristStepper, reading the same outputs."""
+    """The Exudyn model stepped with plant.wrist.WristStepper through the calls the FMU's slave
+    makes (set_inputs, advance_to, outputs)."""
 
     def __init__(self, settings: dict[str, object]):
         from plant.wrist import StepperSettings, WristStepper
@@ -130,10 +131,9 @@ class DirectPath:
         s = self.s
         t0 = time.perf_counter()
         for u in rows:
-            s.set_torques((u[2] + u[4] + u[6], u[3] + u[5] + u[7]), (u[0], u[1]))
+            s.set_inputs(u)
             s.advance_to(self.k * H + H)
-            s.state()
-            s.constraint_error()
+            s.outputs()
             self.k += 1
         return (time.perf_counter() - t0) / len(rows)
 

@@ -4,7 +4,7 @@ numba-compiled call (paper A, Eq. (2), (3), (11)-(13), (24)-(26) and the BMFLC c
 The numpy step of the controller is the reference; :func:`adaptive_step` repeats its
 operations in the same order (no fastmath, hence no FMA contraction), on the model terms that
 the known model's ``bind_control_terms`` wrote into ``terms`` (layout in
-:meth:`plant.wrist_model.WristModel.control_terms`: M, C, h, J_ue, then per regressor row
+:meth:`plant.wrist.reduced.WristModel.control_terms`: M, C, h, J_ue, then per regressor row
 A, B, c with row = A zeta_d + B zeta + c). Where numpy sums through BLAS (the 2x2 products,
 ``J_p^T p``, ``W x``) the order of the sums may differ, so the results agree to rounding
 (about 1e-16 relative), not to the bit; tests/controllers/test_adaptive_numba.py asks 1e-12.

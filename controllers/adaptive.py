@@ -36,7 +36,7 @@ the number listed as R^-1 were the gain itself; and on a wrist with inertia of a
 kg.m^2, R = 16 at T = 4 ms makes the sampled loop unstable (pole 1 - T R / M far below -1),
 while ``R: 0.0625`` tracks. Choose per plant; the default follows Eq. (49) literally.
 Likewise Gamma^-1 = I (Eq. (49b)) depends on how p is parameterised: with the 24 parameters of
-plant.wrist_model.WristModel and ``R: 0.0625`` it diverges within 0.1 s at T = 4 ms, while
+plant.wrist.reduced.WristModel and ``R: 0.0625`` it diverges within 0.1 s at T = 4 ms, while
 ``Gamma_inv: 0.1`` is stable.
 
 Interaction estimate, Eq. (24)-(26)
@@ -65,7 +65,7 @@ with the gain ``Gamma_bmflc_inv`` (scalar, N.m/rad) and give the generalized tor
 ``u_bmflc`` that cancels the tremor torque (the tremor is an uncertain part of h, Asm. 2).
 Each harmonic pair acts like a resonant term ``g s / (s^2 + omega_r^2)`` in parallel with
 ``u_b = -R xi``. The paper gives no value for g; the sampled loop bounds it, roughly in
-proportion to the inertia. Measured at T = 4 ms: on plant.wrist_model.WristModel (M about
+proportion to the inertia. Measured at T = 4 ms: on plant.wrist.reduced.WristModel (M about
 3.5e-3 kg.m^2, ``R: 0.0625``, a 4-sine 3-6 Hz tremor torque) g = 0.5 is stable and lowers the
 3-6 Hz power of the tracking error by 20-22 dB (g = 0.1: 7-10 dB), g = 1 diverges; on the test
 arm of tests/controllers (M 0.07-0.8 kg.m^2, R = 16) g = 100 is stable, g = 200 is not. The
@@ -77,7 +77,7 @@ Speed: the numba step
 ---------------------
 ``backend: auto`` (default) runs each step as two compiled calls when the configuration
 allows it: the known model's ``bind_control_terms(rows)`` (M, C, h, J_ue and the linear parts
-of the needed regressor rows at (q, qd); :meth:`plant.wrist_model.WristModel.control_terms`
+of the needed regressor rows at (q, qd); :meth:`plant.wrist.reduced.WristModel.control_terms`
 documents the layout) and :func:`controllers._adaptive_numba.adaptive_step` (the law above,
 in the numpy step's order of operations). Only the rows of J_p that contribute are evaluated:
 the adapted parameters (nonzero rows of Gamma^-1) and those with a nonzero p_tilde_hat. It
@@ -131,7 +131,7 @@ class AdaptiveController(Block):
     class Params(BlockParams):
         n_q: int = 2
         #: the known model: "module:Class", a class, or a RigidBodyModel instance
-        model: Any = "plant.wrist_model:WristModel"
+        model: Any = "plant.wrist.reduced:WristModel"
         model_params: dict[str, Any] = {}
         K1: Gain = 4.0                 # Eq. (49b)
         R_inv: Gain = 0.0625           # Eq. (49b): R^-1 = 0.0625 I, so R = 16 I

@@ -389,7 +389,7 @@ def test_runtime_parameter_changes(oracle):
 
 
 def test_default_model_is_the_wrist_model_path():
-    assert AdaptiveController.Params().model == "plant.wrist_model:WristModel"
+    assert AdaptiveController.Params().model == "plant.wrist.reduced:WristModel"
 
 
 def test_bad_runtime_inputs_raise_located_errors(oracle):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.adaptive import AdaptiveController
-from plant.wrist_model import WristModel
+from plant.wrist import WristModel
 
 
 def test_nominal_scaling_and_subset():

@@ -19,7 +19,7 @@ from controllers._common import ControllerConfigError
 from controllers.adaptive import AdaptiveController, ModelBasedPD
 from cosim import kernels
 from cosim.errors import BlockError
-from plant.wrist_model import WristModel
+from plant.wrist import WristModel
 
 T = 0.004
 TOL = 1e-12

@@ -1,5 +1,5 @@
-"""The numba kernels of the reduced wrist model (plant/_wrist_numba.py) against the pure-Python
-closed forms of plant/wrist_model.py, which test_wrist_model.py checks against Exudyn, finite
+"""The numba kernels of the reduced wrist model (plant/wrist/kernels.py) against the pure-Python
+closed forms of plant/wrist/reduced.py, which test_reduced.py checks against Exudyn, finite
 differences and the model's identities. Every public method is compared on random
 configurations inside and beyond the range-of-motion stops, to 1e-12 relative (the kernels
 repeat the reference's operations; measured: ~1e-16)."""
@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import plant.wrist_model as wm
+import plant.wrist.reduced as wm
 from cosim import kernels
 from plant import wrist as w
-from plant.wrist_model import WristModel
+from plant.wrist import WristModel
 
 P = w.WristParams(axis_offset_m=0.006)
 TOL = 1e-12
@@ -154,13 +154,13 @@ import sys, logging
 logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
 sys.modules["numba"] = None
 import numpy as np
-from plant.wrist_model import WristModel
+from plant.wrist import WristModel
 a, b = WristModel(), WristModel()
 print([a.backend, b.backend])
 print(a.control_terms(np.array([0.1, 0.2]), np.zeros(2), [16])[22:24].tolist())
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, cwd=Path(__file__).parents[2])
+                         check=True, cwd=Path(__file__).parents[3])
     assert out.stdout.splitlines() == ["['python', 'python']", "[0.1, 0.0]"]
     warned = [ln for ln in out.stderr.splitlines()
               if ln.startswith("cosim.kernels:") and "WristModel" in ln]

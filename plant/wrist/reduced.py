@@ -2,8 +2,9 @@
 
     M(q) qdd + C(q, qd) qd + h(q, qd) = tau_human + tau_tremor + tau_dist + J_ue(q)^T tau_exo
 
-It is exactly the mechanism that :mod:`plant.wrist` builds in Exudyn (same
-:class:`~plant.wrist.WristParams`, same frames; see that module for the mechanism):
+It is exactly the mechanism that :mod:`plant.wrist.exudyn_model` builds in Exudyn (same
+:class:`~plant.wrist.params.WristParams`, same frames; the package docstring describes the
+mechanism):
 
 * M(q) = sum over bodies of J_b^T M_b J_b: the hand link on the FE-RUD chain (its angular and
   origin velocities in hand axes are A(q_RUD) qd and B qd, both in closed form) plus the two
@@ -23,7 +24,7 @@ M, C, h, J_ue and the regressor at one q share them.
 
 Backends: the pure-Python closed forms below are the reference (``backend="python"``). With
 ``backend="numba"`` (the default ``"auto"`` when numba imports) the kinematics, h and the
-regressor run as compiled kernels (:mod:`plant._wrist_numba`) that repeat the reference's
+regressor run as compiled kernels (:mod:`plant.wrist.kernels`) that repeat the reference's
 floating-point operations one for one (equal to about 1e-16; the tests ask 1e-12), and
 :meth:`WristModel.control_terms` gives everything the adaptive controller needs at one
 (q, qd) in one call. Medians at a new q (benchmarks/bench_controllers.py, AMD EPYC):
@@ -50,21 +51,32 @@ from typing import Any
 
 import numpy as np
 
-from cosim import kernels
-from plant.wrist import (
-    WristParams,
+from .geometry import (
     coupler_length,
     crank_link_inertia,
     crank_pivot,
     hand_attach_local,
     hand_link_inertia,
 )
+from .params import WristParams
+
+try:  # inside the wrist_plant FMU this package runs without exocosim (and without numba)
+    from cosim import kernels
+except ImportError:  # pragma: no cover - exercised only inside the FMU
+    kernels = None
 
 log = logging.getLogger(__name__)
-_KERNELS = "plant._wrist_numba"
+#: the compiled kernels, a sibling module (named relative to this package, which the FMU
+#: build renames)
+_KERNELS = f"{__package__}.kernels"
 
 
 def _resolve_backend(backend: str) -> ModuleType | None:
+    if kernels is None:
+        if backend == "numba":
+            raise ImportError("WristModel: backend 'numba' needs exocosim's cosim.kernels, "
+                              "which does not import here; use backend 'python'")
+        return None
     return kernels.resolve_backend(backend, _KERNELS, "WristModel", reference="python")
 
 
@@ -163,12 +175,16 @@ class WristModel:
             p.stop_stiffness_nm_per_rad, p.stop_damping_nms_per_rad])
 
     # -- loop closure ------------------------------------------------------------------------
+    def _loop_vectors(self, s: float, c: float, i: int) -> tuple[float, ...]:
+        """At (RUD, FE = 0): R_z c_i (x, y) and e = C_i - A_i (x, y, z) of loop i."""
+        ax, ay, az = self._attach[i]
+        rcx, rcy = c * ax - s * ay, s * ax + c * ay
+        return rcx, rcy, self._d + rcx, rcy - self._pivot_y[i], az
+
     def _closure(self, s: float, c: float, i: int) -> tuple[float, ...]:
         """At (RUD, FE = 0): R_z c_i, e = C_i - A_i, beta and k / rho of rho cos(phi - beta)
         = k, with k = (|e|^2 + r^2 - L^2) / (2 r)."""
-        ax, ay, az = self._attach[i]
-        rcx, rcy = c * ax - s * ay, s * ax + c * ay
-        ex, ey, ez = self._d + rcx, rcy - self._pivot_y[i], az
+        rcx, rcy, ex, ey, ez = self._loop_vectors(s, c, i)
         r, big_l = self._r, self._L[i]
         k = (ex * ex + ey * ey + ez * ez + r * r - big_l * big_l) / (2.0 * r)
         return rcx, rcy, ex, ey, ez, math.atan2(ex, ez), k / math.hypot(ex, ez)
@@ -178,13 +194,20 @@ class WristModel:
         return 1.0 if self._theta0 - beta >= 0.0 else -1.0
 
     def _psi(self, s: float, c: float, i: int) -> tuple[float, float, float]:
-        """psi_i = theta_i at FE = 0 and its first two derivatives in q_RUD, by implicit
-        differentiation of g = |e - u|^2 - L^2 = 0 with u = R_y(psi) b (Eq. (2) needs psi')."""
+        """psi_i = theta_i at FE = 0 and its first two derivatives in q_RUD (Eq. (2) needs
+        psi'): the crank angle phi from the loop closure, then :meth:`_psi_rates`."""
         rcx, rcy, ex, ey, ez, beta, cos_ = self._closure(s, c, i)
         if abs(cos_) > 1.0:
             raise ValueError(f"WristModel: loop {i + 1} cannot close at q_RUD = "
                              f"{math.atan2(s, c):.4g} rad (|cos| = {abs(cos_):.4g} > 1)")
         phi = beta + self._branch[i] * math.acos(cos_)
+        dpsi, ddpsi = self._psi_rates(rcx, rcy, ex, ey, ez, phi)
+        return phi - self._theta0, dpsi, ddpsi
+
+    def _psi_rates(self, rcx: float, rcy: float, ex: float, ey: float, ez: float,
+                   phi: float) -> tuple[float, float]:
+        """psi_i' and psi_i'' at the crank angle phi (from the neutral direction), by implicit
+        differentiation of g = |e - u|^2 - L^2 = 0 with u = R_y(phi) b, e = C_i - A_i."""
         ux, uz = self._r * math.sin(phi), self._r * math.cos(phi)
         dux, duz = uz, -ux                      # u' = e_y x u
         dex, dey = -rcy, rcx                    # e' = e_z x R_z c_i
@@ -196,7 +219,23 @@ class WristModel:
         g_qt = -2.0 * dex * dux
         g_tt = 2.0 * (dux * dux + duz * duz + fx * ux + fz * uz)    # u'' = -u
         ddpsi = -(g_qq + 2.0 * g_qt * dpsi + g_tt * dpsi * dpsi) / g_t
-        return phi - self._theta0, dpsi, ddpsi
+        return dpsi, ddpsi
+
+    def psi_rates_at(self, s: float, c: float, i: int, phi: float) -> tuple[float, float]:
+        """psi_i' and psi_i'' at sin, cos of q_RUD = (s, c) with the crank angle phi given
+        (theta_i - q_FE + crank_neutral_angle_rad) instead of solved from the loop closure:
+        the stepper's AccelerationJump reads phi from the Exudyn state."""
+        return self._psi_rates(*self._loop_vectors(s, c, i), phi)
+
+    def mass_terms(self, s: float, c: float, d0: float, d1: float) -> tuple[float, float, float]:
+        """(M11, M12, M22) of M(q) in q = (RUD, FE) at sin, cos of q_RUD = (s, c) and
+        psi_i' = (d0, d1): the one closed form of M (module docstring; Eq. (1))."""
+        m, mcx, mcy, _, ixx, ixy, ixz, iyy, iyz, izz, i1, _, _, i2, _, _ = self._pl[:16]
+        d = self._d
+        return (izz + i1 * d0 * d0 + i2 * d1 * d1,
+                ixz * s + iyz * c + i1 * d0 + i2 * d1,
+                ixx * s * s + 2.0 * ixy * s * c + iyy * c * c + m * d * d
+                + 2.0 * d * (c * mcx - s * mcy) + i1 + i2)
 
     def _loop_error(self, loop: int, rud: float) -> ValueError:
         """The reference's message for a loop that cannot close (kernel status ``loop``)."""
@@ -226,12 +265,9 @@ class WristModel:
         kin.s, kin.c, kin.sf, kin.cf = s, c, math.sin(fe), math.cos(fe)
         (p0, d0, dd0), (p1, d1, dd1) = self._psi(s, c, 0), self._psi(s, c, 1)
         kin.psi, kin.dpsi, kin.ddpsi = (p0, p1), (d0, d1), (dd0, dd1)
-        m, mcx, mcy, _, ixx, ixy, ixz, iyy, iyz, izz, i1, _, _, i2, _, _ = self._pl[:16]
+        kin.mass = self.mass_terms(s, c, d0, d1)
+        _, mcx, mcy, _, ixx, ixy, ixz, iyy, iyz, _, i1, _, _, i2, _, _ = self._pl[:16]
         d = self._d
-        kin.mass = (izz + i1 * d0 * d0 + i2 * d1 * d1,
-                    ixz * s + iyz * c + i1 * d0 + i2 * d1,
-                    ixx * s * s + 2.0 * ixy * s * c + iyy * c * c + m * d * d
-                    + 2.0 * d * (c * mcx - s * mcy) + i1 + i2)
         kin.dmass = (2.0 * (i1 * d0 * dd0 + i2 * d1 * dd1),
                      ixz * c - iyz * s + i1 * dd0 + i2 * dd1,
                      2.0 * (ixx - iyy) * s * c + 2.0 * ixy * (c * c - s * s)

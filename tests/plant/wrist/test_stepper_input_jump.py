@@ -1,5 +1,6 @@
 """How the wrist stepper starts each communication step afresh after an input jump:
-plant.wrist.AccelerationJump (closed form) and the shift of the generalized-alpha state."""
+plant.wrist.stepper.AccelerationJump (closed form, from the reduced model's M and psi') and
+the shift of the generalized-alpha state."""
 
 from __future__ import annotations
 
@@ -7,10 +8,12 @@ import math
 
 import numpy as np
 import pytest
+import wrist_probes as probes
 from scipy.integrate import solve_ivp
 
 from plant import wrist as w
-from plant.wrist_model import WristModel
+from plant.wrist import WristModel
+from plant.wrist.geometry import crank_angles
 
 #: a non-zero axis offset exercises every term of the hand's inertia
 P = w.WristParams(axis_offset_m=0.006)
@@ -27,7 +30,7 @@ def random_states(n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
 def exudyn_jump(s: w.WristStepper, df: np.ndarray) -> np.ndarray:
     """delta cdd from Exudyn's own mass matrix and constraint Jacobian: the constrained system
     [[M, G^T], [G, 0]] [delta cdd, delta lambda] = [delta f, 0] (accelerations are affine in f)."""
-    m, g = s.mass_matrix(), s.constraint_jacobian()
+    m, g = probes.mass_matrix(s), probes.constraint_jacobian(s)
     a = np.zeros((6, 6))
     a[:4, :4], a[:4, 4:], a[4:, :4] = m, g.T, g
     return np.linalg.solve(a, np.concatenate([df, np.zeros(2)]))[:4]
@@ -51,13 +54,13 @@ def test_psi_prime_is_the_actuator_jacobian():
     against central differences of the loop closure."""
     jump, model, eps = w.AccelerationJump(P), WristModel(P), 1e-6
     for q, _ in random_states(12, seed=12):
-        c = [q[1], q[0], *w.crank_angles(P, q)]
+        c = [q[1], q[0], *crank_angles(P, q)]
         psi = np.array(jump.psi_prime(c))
         j_ue = model.J_ue(q)
         np.testing.assert_allclose(psi, j_ue[:, 0], rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(j_ue[:, 1], 1.0, rtol=1e-12)   # theta_i = psi_i + q_FE
         d = np.array([eps, 0.0])
-        fd = (w.crank_angles(P, q + d) - w.crank_angles(P, q - d)) / (2 * eps)
+        fd = (crank_angles(P, q + d) - crank_angles(P, q - d)) / (2 * eps)
         np.testing.assert_allclose(psi, fd, rtol=0, atol=1e-8)
 
 

@@ -1,7 +1,7 @@
-"""The closed forms of :mod:`plant.wrist_model` as numba-compiled kernels (paper A, Eq. (1),
+"""The closed forms of :mod:`plant.wrist.reduced` as numba-compiled kernels (paper A, Eq. (1),
 (2) and (13) for the wrist).
 
-The pure-Python methods of :class:`plant.wrist_model.WristModel` are the reference; each
+The pure-Python methods of :class:`plant.wrist.reduced.WristModel` are the reference; each
 kernel here repeats their floating-point operations one for one (same order, same
 parenthesisation, no fastmath and hence no FMA contraction), so the results agree to the last
 bit except where a math function rounds differently (``hypot``: CPython has its own, numba

@@ -1,4 +1,4 @@
-"""The Exudyn wrist stepped from outside (plant.wrist.WristStepper)."""
+"""The Exudyn wrist stepped from outside (plant.wrist.stepper.WristStepper)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,11 @@ import math
 
 import numpy as np
 import pytest
+import wrist_probes as probes
 
 from plant import wrist as w
+from plant.wrist.exudyn_model import build_exudyn, import_exudyn
+from plant.wrist.stepper import simulation_settings
 
 H = 1e-3
 
@@ -51,19 +54,19 @@ def test_stepped_equals_uninterrupted_solve_dynamic(history):
         stepped = run_stepper(stepper, n, history)
 
     # the same system, one SolveDynamic over 2 s; a pre-step function sets the same torques
-    system = w.build_exudyn(p, q0, qd0)
+    system = build_exudyn(p, q0, qd0)
     log: list[np.ndarray] = []
 
     def pre_step(mbs, t):
         k = round(t / H) - 1          # Exudyn calls it with the end time of the step
         if k > 0:
             log.append(mbs.systemData.GetODE2Coordinates())
-        w.apply_torques(system, *history(k))   # every input, every step
+        probes.apply_torques(system, *history(k))   # every input, every step
         return True
 
-    w.apply_torques(system, *history(0))
+    probes.apply_torques(system, *history(0))
     system.mbs.SetPreStepUserFunction(pre_step)
-    assert system.mbs.SolveDynamic(w.simulation_settings(settings, n * H, n))
+    assert system.mbs.SolveDynamic(simulation_settings(settings, n * H, n))
     log.append(system.mbs.systemData.GetODE2Coordinates())
     uninterrupted = np.array(log)
 
@@ -84,12 +87,12 @@ def test_full_restarts_equal_one_solve_dynamic_per_input_change():
         settings = stepper.settings
     state = None
     for k in range(5):
-        system = w.build_exudyn(p, q, qd)
+        system = build_exudyn(p, q, qd)
         if state is not None:   # also carry the stop and algebraic data across the restart
-            initial = w._import_exudyn().ConfigurationType.Initial
+            initial = import_exudyn().ConfigurationType.Initial
             system.mbs.systemData.SetSystemState(state, initial)
-        w.apply_torques(system, *torque_history(k))
-        ss = w.simulation_settings(settings, H, 1)
+        probes.apply_torques(system, *torque_history(k))
+        ss = simulation_settings(settings, H, 1)
         assert system.mbs.SolveDynamic(ss)
         state = system.mbs.systemData.GetSystemState()
         c, cd = state[0], state[1]
@@ -137,14 +140,15 @@ def test_loop_closure_below_1e9_under_large_motion():
         for k in range(2000):
             t = k * H
             # full actuator torque, alternating, drives the wrist through its range and stops
-            s.set_inputs(tau_exo=(lim * math.copysign(1, math.sin(3 * t)),
-                                  lim * math.copysign(1, math.sin(2 * t + 1))))
+            s.set_inputs([lim * math.copysign(1, math.sin(3 * t)),
+                          lim * math.copysign(1, math.sin(2 * t + 1)), 0.0, 0.0, 0.0, 0.0,
+                          0.0, 0.0])
             s.step(H)
             q, _, theta, _ = s.state()
             worst_exudyn = max(worst_exudyn, s.constraint_error())
             # independent check with the closed-form geometry of the mechanism
             worst_geometry = max(worst_geometry,
-                                 float(np.max(np.abs(w.loop_closure_residual(p, q, theta)))))
+                                 float(np.max(np.abs(probes.loop_closure_residual(p, q, theta)))))
     assert worst_exudyn < 1e-9
     assert worst_geometry < 1e-9
 
@@ -152,7 +156,7 @@ def test_loop_closure_below_1e9_under_large_motion():
 def test_torque_limit_clips_actuator_torques():
     p = w.WristParams(torque_limit_nm=0.5)
     with w.WristStepper(p) as s:
-        s.set_inputs(tau_exo=(3.0, -0.2))
+        s.set_inputs([3.0, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         np.testing.assert_array_equal(s.applied_tau_exo, [0.5, -0.2])
 
 
@@ -161,25 +165,36 @@ def test_first_inputs_give_consistent_initial_accelerations():
     before or after the stepper was built (the solver re-initialises before the first step)."""
     p = w.WristParams()
     with w.WristStepper(p) as a, w.WristStepper(p) as b:
-        b.set_inputs(tau_exo=(0.3, 0.3))
+        b.set_torques((0.0, 0.0), (0.3, 0.3))
         b._push_inputs()          # as if the torque had been there at initialisation
         b._initialize()
         for s in (a, b):
-            s.set_inputs(tau_exo=(0.3, 0.3))
+            s.set_torques((0.0, 0.0), (0.3, 0.3))
             for _ in range(50):
                 s.step(H)
         np.testing.assert_array_equal(a.coordinates()[0], b.coordinates()[0])
 
 
-@pytest.mark.parametrize("bad, match", [
-    (dict(tau_exo=(1.0,)), "tau_exo must be 2 numbers"),
-    (dict(tau_human="ab"), "tau_human must be 2 numbers"),
-    (dict(tau_dist=(np.nan, 0.0)), "tau_dist must be finite"),
-    (dict(tau_tremor=None), "tau_tremor must be 2 numbers"),
-])
-def test_bad_inputs_are_named(bad, match):
-    with w.WristStepper() as s, pytest.raises(w.WristParameterError, match=match):
-        s.set_inputs(**bad)
+@pytest.mark.parametrize("bad", [[1.0], [0.0] * 9, [0.0] * 6 + [np.nan, 0.0],
+                                 [math.inf] + [0.0] * 7])
+def test_bad_inputs_are_named(bad):
+    with w.WristStepper() as s, pytest.raises(w.WristParameterError,
+                                              match=r"set_inputs needs 8 finite numbers "
+                                                    r"\(tau_exo\[1..2\], tau_human"):
+        s.set_inputs(bad)
+
+
+def test_flat_inputs_are_summed_into_the_generalized_torque():
+    """set_inputs (the FMU's order) equals set_torques with human + tremor + disturbance."""
+    u = [0.3, -0.2, 0.05, -0.03, 0.01, 0.02, -0.004, 0.006]
+    with w.WristStepper() as a, w.WristStepper() as b:
+        a.set_inputs(u)
+        b.set_torques((0.05 + 0.01 - 0.004, -0.03 + 0.02 + 0.006), (0.3, -0.2))
+        for s in (a, b):
+            for _ in range(20):
+                s.step(H)
+        np.testing.assert_allclose(a.outputs(), b.outputs(), rtol=0, atol=1e-15)
+        assert a.outputs()[:4] == [*a.state()[0], *a.state()[1]]
 
 
 def test_bad_steps_are_refused():
@@ -201,23 +216,6 @@ def test_bad_initial_state_is_named():
 
 
 @pytest.mark.parametrize("change, match", [
-    (dict(hand_mass_kg=-0.1), r"hand_mass_kg: must be > 0 kg"),
-    (dict(hand_mass_kg="heavy"), r"expected a number in kg"),
-    (dict(hand_mass_kg=True), r"expected a number"),
-    (dict(stiffness_coupling_nm_per_rad=5.0), r"positive semi-definite"),
-    (dict(rom_fe_min_rad=1.0, rom_fe_max_rad=0.5), r"rom_fe_min_rad .* must be <"),
-    (dict(hand_inertia_zz_kgm2=1.0), r"triangle inequality"),
-    (dict(crank_length_m=0.01), r"linkage is singular or cannot close"),
-    (dict(stop_damping_nms_per_rad=float("inf")), r"must be finite"),
-    (dict(crank_mass_kg=0.0, rotor_inertia_kgm2=0.0, coupler_mass_kg=0.0),
-     r"no inertia about its axis"),
-])
-def test_bad_parameters_are_named(change, match):
-    with pytest.raises(w.WristParameterError, match=match):
-        w.WristParams().replace(**change)
-
-
-@pytest.mark.parametrize("change, match", [
     (dict(max_step_s=0.0), r"max_step_s: must be > 0"),
     (dict(spectral_radius=1.0), r"spectral_radius: must be in \[0, 1\)"),
     (dict(newton_rel_tol=-1.0), r"newton_rel_tol: must be > 0"),
@@ -226,24 +224,3 @@ def test_bad_parameters_are_named(change, match):
 def test_bad_settings_are_named(change, match):
     with pytest.raises(w.WristParameterError, match=match):
         w.StepperSettings(**change)
-
-
-def test_unknown_parameter_lists_the_known_ones():
-    with pytest.raises(w.WristParameterError, match=r"unknown parameter\(s\) hand_mas.*known:.*"
-                                                    r"hand_mass_kg"):
-        w.WristParams.from_mapping({"hand_mas": 0.5})
-
-
-def test_every_parameter_has_a_unit():
-    for name in w.WristParams().as_dict():
-        assert w.unit_of(name)
-
-
-def test_default_hand_matches_de_leva():
-    """Issue 4: hand mass about 0.46 kg, inertia about the wrist 1-3.5e-3 kg.m2."""
-    p = w.WristParams()
-    about_wrist = w.hand_link_inertia(p.replace(hand_cuff_mass_kg=0.0, coupler_mass_kg=0.0))
-    i_o = about_wrist.about_origin()
-    assert p.hand_mass_kg == 0.46
-    assert 1e-3 <= i_o[1, 1] <= 3.5e-3       # FE
-    assert 1e-3 <= i_o[2, 2] <= 3.6e-3       # RUD

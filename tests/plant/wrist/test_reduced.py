@@ -1,4 +1,4 @@
-"""The reduced wrist model (plant.wrist_model) against the Exudyn model, finite differences and
+"""The reduced wrist model (plant.wrist.reduced) against the Exudyn model, finite differences and
 its own defining identities."""
 
 from __future__ import annotations
@@ -7,11 +7,12 @@ import math
 
 import numpy as np
 import pytest
+import wrist_probes as probes
 from scipy.integrate import solve_ivp
 
 from plant import wrist as w
 from plant.model import RigidBodyModel
-from plant.wrist_model import WristModel
+from plant.wrist import WristModel
 
 #: a non-zero axis offset exercises every term of the hand's Jacobian
 P = w.WristParams(axis_offset_m=0.006)
@@ -32,7 +33,7 @@ def exudyn_projection(stepper: w.WristStepper) -> tuple[np.ndarray, np.ndarray]:
     qd = (RUD, FE)), the kinetic energy is 1/2 cdot^T M_c cdot = 1/2 qd^T (T^T M_c T) qd, so the
     reduced mass matrix must equal T^T M_c T.
     """
-    m_c, g = stepper.mass_matrix(), stepper.constraint_jacobian()
+    m_c, g = probes.mass_matrix(stepper), probes.constraint_jacobian(stepper)
     g_q = g[:, [1, 0]]                       # columns reordered to (RUD, FE)
     dtheta_dq = -np.linalg.solve(g[:, 2:], g_q)
     t = np.zeros((4, 2))
@@ -99,7 +100,7 @@ def test_gravity_is_the_gradient_of_exudyn_potential():
     def potential(q: np.ndarray) -> float:
         with w.WristStepper(P, q) as s:
             return -sum(m * float(P.gravity @ x)
-                        for m, x in zip(s.system.link_masses, s.com_positions()))
+                        for m, x in zip(s.system.link_masses, probes.com_positions(s)))
 
     for q in random_configurations(4, seed=5):
         fd = np.array([(potential(q + d) - potential(q - d)) / (2 * eps)

@@ -1,21 +1,23 @@
-"""Physical laws the Exudyn wrist must obey: energy conservation and the range-of-motion stops."""
+"""Physical laws the Exudyn wrist (plant.wrist.exudyn_model, stepped by plant.wrist.stepper)
+must obey: energy conservation and the range-of-motion stops."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import wrist_probes as probes
 
 from plant import wrist as w
-from plant.wrist_model import WristModel
+from plant.wrist import WristModel
 
 
 def exudyn_energy(s: w.WristStepper, p: w.WristParams) -> tuple[float, float]:
     """Total and kinetic energy from Exudyn's own quantities: 1/2 cdot^T M_c cdot with its mass
     matrix, gravity from the CoM markers, and the joint springs 1/2 q^T K q."""
     c, cd = s.coordinates()
-    kinetic = 0.5 * float(cd @ s.mass_matrix() @ cd)
+    kinetic = 0.5 * float(cd @ probes.mass_matrix(s) @ cd)
     gravity = -sum(m * float(p.gravity @ x) for m, x in zip(s.system.link_masses,
-                                                             s.com_positions()))
+                                                             probes.com_positions(s)))
     q = c[[1, 0]]
     return kinetic + gravity + 0.5 * float(q @ p.stiffness @ q), kinetic
 
@@ -62,7 +64,7 @@ def test_stops_hold_under_the_largest_actuator_torque(direction, axis, limit):
     model = WristModel(p)
     with w.WristStepper(p) as s:
         worst_closure = 0.0
-        s.set_inputs(tau_exo=3.0 * tau_e)            # beyond the limit: the plant clips it
+        s.set_torques((0.0, 0.0), 3.0 * tau_e)      # beyond the limit: the plant clips it
         for _ in range(3000):
             s.step(1e-3)
             worst_closure = max(worst_closure, s.constraint_error())
