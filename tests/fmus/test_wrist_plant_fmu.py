@@ -1,7 +1,10 @@
-"""The wrist_plant FMU (pythonfmu) through fmpy, against the Exudyn model stepped directly."""
+"""The wrist_plant FMU (pythonfmu, built from plant/wrist/ by fmus/python_plant.py) through
+fmpy, against the Exudyn model stepped directly and against the signals of the pre-refactor
+plant (commit 726b7a5, tests/fmus/data)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import zipfile
 from collections.abc import Iterator
@@ -23,6 +26,8 @@ from cosim.fmu import guard_pythonfmu_exit
 from fmus import registry
 from plant import wrist as w
 
+DATA = Path(__file__).parent / "data"
+
 INPUTS = ["tau_exo[1]", "tau_exo[2]", "tau_human[1]", "tau_human[2]", "tau_tremor[1]",
           "tau_tremor[2]", "tau_dist[1]", "tau_dist[2]"]
 OUTPUTS = ["q[1]", "q[2]", "qd[1]", "qd[2]", "theta[1]", "theta[2]", "thetad[1]", "thetad[2]",
@@ -34,7 +39,7 @@ def wrist_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     build_dir = tmp_path_factory.mktemp("wrist_fmu")
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(registry, "BUILD_DIR", build_dir)
-        mp.setattr(registry, "_PROVIDERS", ("fmus.wrist_plant.build",))
+        mp.setattr(registry, "_PROVIDERS", ("fmus.python_plant",))
         mp.setattr(registry, "_loaded", False)
         mp.setattr(registry, "_REGISTRY", {})
         path = registry.builtin_path("wrist_plant")
@@ -123,12 +128,12 @@ def inputs(k: int, scale: float = 1.0) -> list[float]:
 
 def direct(params: w.WristParams, q0, qd0, n: int, h: float = 1e-3,
            scale: float = 1.0, settings: w.StepperSettings | None = None) -> np.ndarray:
-    """The same run with plant.wrist.WristStepper, as the FMU's do_step drives it."""
+    """The same run with plant.wrist.WristStepper; its outputs read as the Exudyn state and the
+    loop-closure residual (not through outputs(), which the FMU's slave calls)."""
     out = np.empty((n, 9))
     with w.WristStepper(params, q0, qd0, settings) as s:
         for k in range(n):
-            u = inputs(k, scale)
-            s.set_inputs(tau_exo=u[0:2], tau_human=u[2:4], tau_tremor=u[4:6], tau_dist=u[6:8])
+            s.set_inputs(inputs(k, scale))
             s.advance_to(k * h + h)
             q, qd, theta, thetad = s.state()
             out[k] = [*q, *qd, *theta, *thetad, s.constraint_error()]
@@ -155,12 +160,24 @@ def test_model_description_declares_units_and_requirements(wrist_fmu: Path):
         assert v[name].causality == "input"
     assert all(u.dependencies == [] for u in md.outputs)      # no direct feedthrough
     assert "exudyn" in md.description and "1.13" in md.description
-    assert v["hand_mass_kg"].start == "0.46"
+    # every parameter's start is its default in the plant's own classes (issue 16: not a
+    # literal compared with itself), with the FMI type of the default
+    defaults = {**w.WristParams().as_dict(), **dataclasses.asdict(w.StepperSettings())}
+    assert {n for n, x in v.items() if x.causality == "parameter"} == {
+        *defaults, "q0[1]", "q0[2]", "qd0[1]", "qd0[2]"}
+    convert = {"Real": float, "Integer": int, "Boolean": lambda x: x == "true"}
+    for name, value in defaults.items():
+        assert v[name].type == {bool: "Boolean", int: "Integer", float: "Real"}[type(value)]
+        assert convert[v[name].type](v[name].start) == value, name
     with zipfile.ZipFile(wrist_fmu) as z:
-        modules = [n for n in z.namelist() if n.startswith("resources/exocosim_wrist_plant_")]
+        names = z.namelist()
         slavemodule = z.read("resources/slavemodule.txt").decode().strip()
-    assert len(modules) == 2 and f"resources/{slavemodule}.py" in modules
-    assert slavemodule.replace("_slave", "_model") + ".py" in "\n".join(modules)
+    package = slavemodule.removesuffix("_slave")
+    assert package.startswith("exocosim_wrist_plant_") and len(package) == 31   # 10-hex tag
+    shipped = {n.removeprefix(f"resources/{package}/") for n in names
+               if n.startswith(f"resources/{package}/")}
+    assert shipped == {p.name for p in (Path(w.__file__).parent).glob("*.py")}
+    assert {f"resources/{slavemodule}.py", f"resources/{package}_base.py"} <= set(names)
 
 
 def test_outputs_equal_direct_stepping_to_the_last_digit(open_plant):
@@ -220,8 +237,7 @@ def test_any_communication_step_size(open_plant):
             plant.step(t, h, inputs(0))
             t += h
     with w.WristStepper() as s:
-        s.set_inputs(tau_exo=inputs(0)[0:2], tau_human=inputs(0)[2:4],
-                     tau_tremor=inputs(0)[4:6], tau_dist=inputs(0)[6:8])
+        s.set_inputs(inputs(0))
         t = 0.0
         for h in (1e-3, 0.37e-3, 4e-3, 1e-3):
             for _ in range(5):
@@ -270,3 +286,35 @@ def test_parameters_are_fixed_after_initialization(open_plant):
     plant.init()
     with pytest.raises(fmpy.fmi1.FMICallException):
         plant.fmu.setReal([plant.vr["hand_mass_kg"]], [0.7])
+
+
+@pytest.mark.parametrize("case, params, settings", [
+    ("full_restart", {}, {"full_restart": True}),
+    ("no_restart", {}, {"restart_on_input_change": False}),
+    ("default", {}, {}),
+    ("offset", {"axis_offset_m": 0.003, "hand_mass_kg": 0.5}, {}),
+])
+def test_signals_equal_the_pre_refactor_plant(open_plant, case, params, settings):
+    """The same 100 steps as tests/fmus/data/make_wrist_reference.py ran on the one-module
+    plant of commit 726b7a5. Without the closed-form acceleration shift (full restarts, or
+    integrating through the input jumps) the signals are bit-identical. With it (the
+    defaults) the shift now uses the reduced model's M and psi' instead of its own copy: the
+    same closed form in another order of operations, 2e-15 relative in the shift, which moves
+    Newton's converged state by round-off; measured 4.5e-12 rad after 100 steps."""
+    ref = np.load(DATA / "wrist_plant_reference_726b7a5.npz")
+    plant = open_plant(case)
+    plant.fmu.setupExperiment(startTime=0.0)
+    start = {"q0[1]": 0.1, "q0[2]": 0.3, "qd0[1]": 0.0, "qd0[2]": -0.4, **params}
+    for name, value in start.items():
+        plant.fmu.setReal([plant.vr[name]], [value])
+    for name, value in settings.items():
+        plant.fmu.setBoolean([plant.vr[name]], [value])
+    plant.fmu.enterInitializationMode()
+    plant.fmu.exitInitializationMode()
+    out = np.array([plant.step(k * 1e-3, 1e-3, inputs(k)) for k in range(100)])
+    if settings:
+        np.testing.assert_array_equal(out, ref[case])
+    else:
+        assert np.max(np.abs(out[:, :8] - ref[case][:, :8])) < 2e-11
+        assert np.max(np.abs(out[:, 8] - ref[case][:, 8])) < 1e-15    # loop closure, m
+    assert np.ptp(out[:, 1]) > 1e-3                                   # it moved
