@@ -25,7 +25,9 @@ imports only numpy, scipy and exudyn, its own modules with RELATIVE imports
 ``INPUTS``, ``OUTPUTS``
     ``(name, size, unit, description)``; ``size`` is an int n >= 1 (variables ``name[1]`` ..
     ``name[n]``, FMI 2 array style), ``None`` for a scalar ``name``, or the name of a
-    STRUCTURAL parameter whose value is the size. All are Real; inputs start at 0.
+    STRUCTURAL parameter whose value is the size, or of an integer attribute of the PARAMS
+    object built from the structural values (a derived size, e.g. the SEA arm's ``n``, the
+    number of its ``active_joints``). All are Real; inputs start at 0.
 ``FEEDTHROUGH`` (optional)
     ``(output, input)`` pairs of port names with direct feedthrough; every other output
     depends on the state only (an empty ``dependencies`` list in ModelStructure).
@@ -216,7 +218,8 @@ def _ports(t: dict[str, Any], key: str, structural: Mapping[str, int]) -> list[P
         if isinstance(size, str):
             if size not in structural:
                 raise BuildError(f"{where}[{i}] '{name}': size '{size}' is not a STRUCTURAL "
-                                 f"parameter ({', '.join(structural) or 'none'})")
+                                 f"parameter or a size derived from them "
+                                 f"({', '.join(structural) or 'none'})")
             size = structural[size]
         if size is not None and (isinstance(size, bool) or not isinstance(size, int)
                                  or size < 1):
@@ -353,14 +356,15 @@ def resolve(package_dir: Path, **structural: int) -> Plant:
     values = _structural(t, structural)
     tag = _tag(package_dir, values)
     package = f"exocosim_{t['FMU_NAME']}_{tag}"
-    inputs, outputs = _ports(t, "INPUTS", values), _ports(t, "OUTPUTS", values)
-    state = _ports(t, "STATE_PARAMETERS", values)
-    plant = Plant(package_dir, t["FMU_NAME"],
-                  t["CLASS_NAME"] or "".join(w.title() for w in t["FMU_NAME"].split("_")),
-                  str(t["DESCRIPTION"]), tuple(t["REQUIRES"]), inputs, outputs,
-                  _feedthrough(t, inputs, outputs), values)
     _load_package(package_dir, package)
     try:
+        sizes = _sizes(t, package, values)
+        inputs, outputs = _ports(t, "INPUTS", sizes), _ports(t, "OUTPUTS", sizes)
+        state = _ports(t, "STATE_PARAMETERS", sizes)
+        plant = Plant(package_dir, t["FMU_NAME"],
+                      t["CLASS_NAME"] or "".join(w.title() for w in t["FMU_NAME"].split("_")),
+                      str(t["DESCRIPTION"]), tuple(t["REQUIRES"]), inputs, outputs,
+                      _feedthrough(t, inputs, outputs), values)
         params = _parameters(t, package, values, plant)
         settings = _settings(t, package, plant)
         _class(package, t["STEPPER"], f"{t['_path']}: STEPPER")
@@ -391,6 +395,33 @@ def resolve(package_dir: Path, **structural: int) -> Plant:
                          "PARAMS fields, SETTINGS fields and STATE_PARAMETERS share one "
                          "namespace)")
     return plant
+
+
+def _sizes(t: dict[str, Any], package: str, structural: Mapping[str, int]) -> dict[str, int]:
+    """What a port's size string may name: a STRUCTURAL parameter, or an integer attribute of
+    the PARAMS object built from the structural values (a size derived from them, e.g. the
+    SEA arm's ``n``, the number of digits of ``active_joints``)."""
+    named = {e[1] for key in ("INPUTS", "OUTPUTS", "STATE_PARAMETERS") for e in t[key]
+             if isinstance(e, tuple | list) and len(e) > 1 and isinstance(e[1], str)}
+    derived = sorted(named - set(structural))
+    if not derived:
+        return dict(structural)
+    where = f"{t['_path']}: PARAMS"
+    try:
+        params = _class(package, t["PARAMS"], where).from_mapping(dict(structural),
+                                                                   where=t["FMU_NAME"])
+    except ValueError as exc:
+        raise BuildError(f"{t['FMU_NAME']}: the structural values {dict(structural)} are not "
+                         f"valid parameters: {exc}") from exc
+    sizes = dict(structural)
+    for name in derived:
+        value = getattr(params, name, None)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise BuildError(f"{t['_path']}: port size '{name}' is neither a STRUCTURAL "
+                             f"parameter ({', '.join(structural) or 'none'}) nor an integer "
+                             f"attribute of {t['PARAMS']}")
+        sizes[name] = value
+    return sizes
 
 
 def _feedthrough(t: dict[str, Any], inputs: list[Port], outputs: list[Port]

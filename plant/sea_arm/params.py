@@ -139,7 +139,7 @@ class SeaArmParams:
     def __post_init__(self) -> None:
         act = self.active_joints
         if isinstance(act, (int, np.integer)) and not isinstance(act, bool):
-            act = str(int(act))            # 124: the digits are the joints (FMU parameter)
+            act = str(int(act)) if act else ""  # 124: the digits are the joints (FMU)
         if isinstance(act, str):
             text = act.replace(" ", "")
             act = tuple(int(c) for c in (text.split(",") if "," in text else text) if c)

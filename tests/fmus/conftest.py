@@ -175,3 +175,98 @@ def run(driver: Driver, inputs: dict[str, np.ndarray], outputs: Sequence[str], h
 def run_fmu():
     """The :func:`run` helper (tests cannot import conftest under importlib mode)."""
     return run
+
+
+class PlantDriver:
+    """One instance of a pythonfmu plant FMU (FMI 2), its inputs and outputs in the model
+    description's order; collects the FMU's log messages. Closing keeps pythonfmu's library
+    loaded and leaves an instance that went Fatal allocated (see cosim/fmu.py: pythonfmu 0.7
+    would release its Python objects twice)."""
+
+    def __init__(self, path: Path, unzip_dir: str, name: str):
+        from cosim.fmu import guard_pythonfmu_exit
+
+        self.md = fmpy.read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.messages: list[str] = []
+        self.fatal = False
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip_dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        self._cb = cb
+        self.fmu.instantiate(callbacks=cb, loggingOn=True)
+        guard_pythonfmu_exit(self.fmu.dll)
+        self.in_vrs = [self.vr[n] for n in self.inputs]
+        self.out_vrs = [self.vr[n] for n in self.outputs]
+
+    def _log(self, env, instance, status, category, message):
+        self.messages.append(message.decode())
+        self.fatal = self.fatal or status >= 4
+
+    def init(self, params: dict[str, object] | None = None) -> None:
+        self.fmu.setupExperiment(startTime=0.0)
+        for name, value in (params or {}).items():
+            if isinstance(value, bool):
+                self.fmu.setBoolean([self.vr[name]], [value])
+            elif isinstance(value, int):
+                self.fmu.setInteger([self.vr[name]], [value])
+            else:
+                self.fmu.setReal([self.vr[name]], [float(value)])
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def step(self, t: float, h: float, u: Sequence[float]) -> np.ndarray:
+        self.fmu.setReal(self.in_vrs, list(u))
+        self.fmu.doStep(t, h)
+        return np.array(self.fmu.getReal(self.out_vrs))
+
+    def close(self) -> None:
+        try:
+            self.fmu.terminate()
+        except fmpy.fmi1.FMICallException:
+            pass                    # terminate is refused after an error; free anyway
+        if not self.fatal:
+            self.fmu.fmi2FreeInstance(self.fmu.component)
+
+
+@pytest.fixture
+def open_plant_fmu(tmp_path: Path) -> Iterator:
+    """open_plant_fmu(path, name="plant") -> PlantDriver, closed after the test."""
+    drivers: list[PlantDriver] = []
+    unzipped: dict[Path, str] = {}
+
+    def make(path: Path, name: str = "plant") -> PlantDriver:
+        if path not in unzipped:
+            unzipped[path] = fmpy.extract(str(path), str(tmp_path / f"unzip{len(unzipped)}"))
+        drivers.append(PlantDriver(path, unzipped[path], name))
+        return drivers[-1]
+
+    yield make
+    for d in drivers:
+        d.close()
+
+
+@pytest.fixture(scope="session")
+def plant_fmu(tmp_path_factory: pytest.TempPathFactory):
+    """plant_fmu(name, **structural) -> Path of a built-in plant FMU (cached per session)."""
+    build_dir = tmp_path_factory.mktemp("plant_fmus")
+    cache: dict[tuple, Path] = {}
+
+    def get(name: str, **structural: int) -> Path:
+        key = (name, tuple(sorted(structural.items())))
+        if key not in cache:
+            with pytest.MonkeyPatch.context() as mp:
+                mp.setattr(registry, "BUILD_DIR", build_dir)
+                mp.setattr(registry, "_PROVIDERS", ("fmus.python_plant",))
+                mp.setattr(registry, "_loaded", False)
+                mp.setattr(registry, "_REGISTRY", {})
+                cache[key] = registry.builtin_path(name, **structural)
+        return cache[key]
+
+    return get
