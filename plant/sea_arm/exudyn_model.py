@@ -20,7 +20,9 @@
       f_i(q, qd) = a tanh(qd / v_s) + b qd + c qd |qd|                  Eq. (14), Table II
                  + k_s (q - hi) + d_s,stop qd   if q > hi   (and likewise below lo)
 
-  The connector acts against f, so friction opposes motion under the odd reading of Table II.
+  The connector acts against f, so friction opposes motion under the odd reading of Table II;
+  where the fit would push along the motion (J2 above 1.85 rad/s, outside the 1.5 rad/s it
+  was fitted on, PAPER_B.md Sec. 2) the plant's friction is zero instead.
 * J0 (when unlocked): the same connector with f = k0 q0 - f0 + d0 qd0 + its stops, the
   preload f0 chosen so that the spring holds the girdle against gravity at the rest pose.
 """
@@ -164,7 +166,10 @@ def _coordinate_force(exu: Any, ii: Any, mbs: Any, m_ground: int, node: int, coo
 
     def force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):
         u, v = displacement, velocity
-        f = a * es.tanh(v / v_s) + b * v + c * v * es.abs(v) + k * u - f0 + d * v
+        friction = a * es.tanh(v / v_s) + b * v + c * v * es.abs(v)
+        # never along the motion: Table II's J2 fit turns negative above 1.85 rad/s
+        friction = es.IfThenElse(friction * v < 0.0, es.Real(0.0), friction)
+        f = friction + k * u - f0 + d * v
         zero = es.Real(0.0)
         upper = es.IfThenElse(u > hi, k_s * (u - hi) + d_s * v, zero)
         lower = es.IfThenElse(u < lo, k_s * (u - lo) + d_s * v, zero)

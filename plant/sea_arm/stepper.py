@@ -210,7 +210,7 @@ class SeaArmStepper:
             raise SeaArmSolverError(
                 f"SEA arm plant: Exudyn failed to advance from t = {t_now:.9g} s to "
                 f"t = {t_end:.9g} s (Newton did not converge or the state is not finite; "
-                f"q = {self._vc[:self.n_q].tolist()}, inputs = {self._u.tolist()}). Smaller "
+                f"q = {self._vc[:self.n_q].tolist()}, inputs = {self._u}). Smaller "
                 "steps (max_step_s) or smaller torques may help")
 
     def _push_inputs(self) -> list[float] | None:

@@ -158,19 +158,23 @@ def test_sea_mode_frequency():
 
 def test_friction_torque_equals_table_ii_at_a_sweep_of_velocities():
     """Exudyn's friction connectors at set velocities give Table II's curve (odd reading:
-    -(a sgn + b v + c v|v|), sgn regularized by tanh(v / 5 mm/s)), written out here."""
+    -(a sgn + b v + c v|v|), sgn regularized by tanh(v / 5 mm/s)), written out here; zero
+    where the fit would push along the motion (J2 beyond 1.85 rad/s)."""
     import exudyn as exu
 
     table2 = {1: (4.014, -1.012, 0.311), 2: (2.251, 0.848, -1.118), 4: (6.136, -18.632, 16.428)}
     with SeaArmStepper(SeaArmParams(), stops=False) as st:
         mbs = st.system.mbs
         items = st.system.joint_forces
-        for v in (-1.5, -0.6, -0.05, -0.002, 0.0, 0.003, 0.1, 0.57, 1.2):
+        for v in (-2.5, -1.5, -0.6, -0.05, -0.002, 0.0, 0.003, 0.1, 0.57, 1.2, 2.5):
             mbs.systemData.SetODE2Coordinates_t([v, v, v, 0.0, 0.0, 0.0],
                                                 exu.ConfigurationType.Current)
             for (j, (a, b, c)), item in zip(table2.items(), items):
                 force = mbs.GetObjectOutput(item, exu.OutputVariableType.Force)
                 expect = a * np.tanh(v / 0.005) + b * v + c * v * abs(v)
+                if expect * v < 0:       # J2's fit beyond 1.85 rad/s: no friction, not thrust
+                    assert j == 2 and abs(v) > 1.85
+                    expect = 0.0
                 assert float(force) == pytest.approx(expect, rel=1e-12, abs=1e-12), (j, v)
 
 
