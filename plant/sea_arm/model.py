@@ -31,14 +31,26 @@ import numpy as np
 from .chain import Chain, build_chain, kinematics
 from .params import SeaArmParams
 
+try:  # the project's backend choice; inside the FMU, without exocosim, only the reference
+    from cosim.kernels import CompiledBackend
+except ImportError:  # pragma: no cover - exercised only inside the FMU
+    class CompiledBackend:  # type: ignore[no-redef]
+        def use_backend(self, requested: str, where: str) -> None:
+            if requested not in ("auto", "numpy"):
+                raise ValueError(f"{where}: backend {requested!r} needs exocosim and numba")
+            self.backend, self._nb = "numpy", None
 
-class SeaArmModel:
+
+class SeaArmModel(CompiledBackend):
     """M, C, g, the friction regressor Y and the SEA terms of Eq. (1)-(2) and (14).
 
     Coordinates are the chain's free coordinates (the active joints, plus J0 first when it is
     unlocked). With J0 locked, as in paper B, they are exactly the actuated joints in port
     order, and ``n == n_q``.
     """
+
+    KERNELS = "plant.sea_arm.kernels"
+    REFERENCE = "numpy"
 
     def __init__(self, params: SeaArmParams | None = None, *, inertia_scale: float = 1.0,
                  gravity_scale: float = 1.0, stiffness_scale: float = 1.0,
@@ -70,10 +82,9 @@ class SeaArmModel:
             #: J0 spring preload: it holds the girdle against gravity at the rest pose
             self.j0_preload_nm = float(self._gravity_and_jacobians(np.zeros(self.n_q))[0][
                 self._j0])
-        self.backend = backend
-        self._kernel = _kernel(backend)
-        if self._kernel is not None:
-            axis, transform, offset, base, *_ = self._kernel.pack(self.chain)
+        self.use_backend(backend, "SeaArmModel")
+        if self._nb is not None:
+            axis, transform, offset, base, *_ = self._nb.pack(self.chain)
             self._consts = (axis, transform, offset, np.asarray(base, dtype=float), self._m,
                             self._c, self._i, self._g)
 
@@ -83,12 +94,12 @@ class SeaArmModel:
 
     def terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C, g) at (q, qd) at once: the numba kernel, or the numpy reference."""
-        if self._kernel is None:
+        if self._nb is None:
             return self.M(q), self.C(q, qd), self.g(q)
         n = self.n_q
         M, C, g = np.empty((n, n)), np.empty((n, n)), np.empty(n)
         q = np.ascontiguousarray(q, dtype=float)
-        self._kernel.terms(*self._consts, q, np.ascontiguousarray(qd, dtype=float), M, C, g)
+        self._nb.terms(*self._consts, q, np.ascontiguousarray(qd, dtype=float), M, C, g)
         if self._j0 is not None:
             g[self._j0] += self._j0_k * q[self._j0] - self.j0_preload_nm
         return M, C, g
@@ -206,17 +217,6 @@ class SeaArmModel:
         qdd = np.linalg.solve(M, rhs)
         thdd = (u - tau_o) / self.B
         return np.concatenate([qd, qdd, thd, thdd])
-
-
-def _kernel(backend: str):  # noqa: ANN202 - the kernel module or None
-    """The numba kernel module for ``backend`` (None: the numpy reference). Imported here,
-    not at the top, so the plant package runs inside its FMU without exocosim."""
-    if backend == "numpy":
-        return None
-    from cosim import kernels
-
-    return kernels.resolve_backend(backend, "plant.sea_arm.kernels", "SeaArmModel",
-                                   error=ValueError)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
