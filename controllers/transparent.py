@@ -104,7 +104,7 @@ class TransparentController(Block):
         tau_c = np.zeros(m.n)
         if self._gravity is not None:
             self._q_full[self._ia] = q
-            tau_c += self._gravity.terms(self._q_full, np.zeros(m.n_q))[2][self._ia]
+            tau_c += self._gravity.terms(self._q_full)[2][self._ia]
         if p.friction and self._psi is not None:
             tau_c -= m.Y(qd) @ self._psi
         tau_o = m.K * (self.theta.v - q)

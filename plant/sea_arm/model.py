@@ -19,7 +19,7 @@ Model error: ``SeaArmModel(params, inertia_scale=..., gravity_scale=..., ...)`` 
 terms so controllers can be tested against a wrong model (``exact()`` is the plant's own).
 
 Speed: :meth:`SeaArmModel.terms` gives M, C and g at once from a numba kernel
-(plant/sea_arm/kernels.py, about 10 us for n = 3) with ``backend="auto"`` or ``"numba"``; the
+(plant/sea_arm/kernels.py, about 6 us for n = 3) with ``backend="auto"`` or ``"numba"``; the
 methods M, C, dM and g are the numpy reference (about 0.1-0.7 ms each), which ``terms`` also
 uses with ``backend="numpy"``. The Exudyn stepper uses none of this in its step.
 """
@@ -87,22 +87,29 @@ class SeaArmModel(CompiledBackend):
             axis, transform, offset, base, *_ = self._nb.pack(self.chain)
             self._consts = (axis, transform, offset, np.asarray(base, dtype=float), self._m,
                             self._c, self._i, self._g)
+            self._work = np.empty(self._nb.work_size(self.n_q))
+            self._zeros = np.zeros(self.n_q)
+            self._no_c = np.empty((self.n_q, self.n_q))
 
     @classmethod
     def exact(cls, params: SeaArmParams | None = None, backend: str = "numpy") -> SeaArmModel:
         return cls(params, backend=backend)
 
-    def terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(M, C, g) at (q, qd) at once: the numba kernel, or the numpy reference."""
+    def terms(self, q: np.ndarray, qd: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+        """(M, C, g) at (q, qd) at once: the numba kernel, or the numpy reference. With
+        ``qd=None`` C is not computed (None): M and g cost a third of the whole."""
         if self._nb is None:
-            return self.M(q), self.C(q, qd), self.g(q)
+            return self.M(q), None if qd is None else self.C(q, qd), self.g(q)
         n = self.n_q
-        M, C, g = np.empty((n, n)), np.empty((n, n)), np.empty(n)
+        M, g = np.empty((n, n)), np.empty(n)
+        C = np.empty((n, n)) if qd is not None else self._no_c
         q = np.ascontiguousarray(q, dtype=float)
-        self._nb.terms(*self._consts, q, np.ascontiguousarray(qd, dtype=float), M, C, g)
+        qd_arr = self._zeros if qd is None else np.ascontiguousarray(qd, dtype=float)
+        self._nb.terms(*self._consts, q, qd_arr, M, C, g, self._work, qd is not None)
         if self._j0 is not None:
             g[self._j0] += self._j0_k * q[self._j0] - self.j0_preload_nm
-        return M, C, g
+        return M, (C if qd is not None else None), g
 
     # -- rigid-body terms --------------------------------------------------------------------
     def _bodies(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -38,3 +38,12 @@ def test_copies_and_pickles_keep_the_backend():
 def test_bad_backend_is_named():
     with pytest.raises(ValueError, match="backend"):
         SeaArmModel(backend="fortran")
+
+
+def test_without_velocities_only_m_and_g():
+    fast, ref = SeaArmModel(backend="numba"), SeaArmModel(backend="numpy")
+    q = np.array([0.4, -0.2, 1.1])
+    M, C, g = fast.terms(q)
+    assert C is None
+    np.testing.assert_allclose(M, ref.M(q), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(g, ref.g(q), rtol=1e-12, atol=1e-14)
