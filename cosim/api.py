@@ -28,6 +28,8 @@ def plan_scenario(source: str | Path | dict, overrides: list[str] | None = None)
     """Load and resolve a scenario without running it (raises ScenarioError on problems)."""
     scn, loc = load_scenario(source, overrides)
     plan = build_plan(scn, loc)
+    if scn.study is not None:
+        study_class(scn, loc)          # the study's class and parameters are checked too
     if plan.unconnected:
         log.warning("unconnected inputs keep their start values: %s", ", ".join(plan.unconnected))
     for loop in plan.loops:
@@ -44,6 +46,42 @@ def simulate(source: str | Path | dict | Plan, overrides: list[str] | None = Non
     plan = source if isinstance(source, Plan) else plan_scenario(source, overrides)
     with Master(plan) as master:
         return master.run(progress=progress)
+
+
+def study_class(scn, loc):  # noqa: ANN001, ANN201 - Scenario, Located -> type[Study]
+    """The scenario's study class, its parameters validated (located errors)."""
+    from pydantic import ValidationError
+
+    from .errors import ScenarioError
+    from .scenario import pydantic_errors
+    from .study import resolve_study
+
+    try:
+        cls = resolve_study(scn.study.model_dump(), where="study")
+    except ScenarioError as exc:
+        raise ScenarioError([loc.problem(("study", "kind"), str(exc).split(": ", 1)[-1])]
+                            ) from None
+    try:
+        cls.Params(**scn.study.parameters)
+    except ValidationError as exc:
+        raise ScenarioError([loc.problem(("study", "parameters", *path), err["msg"])
+                             for path, err in pydantic_errors(exc)]) from None
+    return cls
+
+
+def run_study(source: str | Path | dict, overrides: list[str] | None = None, *,
+              out: str | Path | None = None, progress: bool | None = None):  # noqa: ANN201
+    """Run the study a scenario names (``study:``); its episodes are runs of the scenario.
+    Returns the :class:`cosim.study.StudyResult`."""
+    scn, loc = load_scenario(source, overrides)
+    if scn.study is None:
+        from .errors import ScenarioError
+
+        raise ScenarioError(f"{source}: has no 'study' section")
+    plan_scenario(source, overrides)                    # the episode must be valid as a run
+    study = study_class(scn, loc)(scn.study.parameters, source, list(overrides or []),
+                                  scn.name)
+    return study.run(Path(out) if out is not None else RESULTS_ROOT, progress)
 
 
 @dataclass

@@ -29,7 +29,7 @@ from pathlib import Path
 from .errors import ExocosimError
 
 #: packages whose classes may be named with a plain dotted path
-PROJECT_PACKAGES = ("controllers", "planners", "plant", "cosim", "fmus")
+PROJECT_PACKAGES = ("controllers", "planners", "plant", "cosim", "fmus", "experiments")
 
 _DOTTED = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)+$")
 _COLON = re.compile(r"^(?P<module>[^:]+):(?P<cls>[A-Za-z_]\w*)$")

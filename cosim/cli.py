@@ -84,11 +84,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .api import run
+    from .api import run, run_study
+    from .scenario import load_scenario
 
     overrides = list(args.overrides)
     if args.jacobi:
         overrides.append("master.algorithm=jacobi")
+    if load_scenario(args.scenario, overrides)[0].study is not None:
+        res = run_study(args.scenario, overrides, out=args.out,
+                        progress=not args.no_progress and None)
+        print(f"results: {res.folder}")
+        for line in res.summary:
+            print(line)
+        return 0 if res.complete else 1
     out = run(args.scenario, overrides, out=args.out, progress=not args.no_progress and None,
               csv=args.csv)
     res = out.result

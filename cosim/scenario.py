@@ -130,6 +130,13 @@ class ReportSpec(_Strict):
     title: str | None = None
 
 
+class StudySpec(_Strict):
+    """A study over this scenario (cosim/study.py): its class path and parameters."""
+
+    kind: str = Field(description="class path of a cosim.study.Study subclass")
+    parameters: dict[str, Any] = Field(default_factory=dict)
+
+
 class Scenario(_Strict):
     """The typed scenario. Build it with :func:`load_scenario`; never from raw dicts."""
 
@@ -146,6 +153,8 @@ class Scenario(_Strict):
     master: MasterSpec = Field(default_factory=MasterSpec)
     metrics: list[MetricSpec] = Field(default_factory=list)
     report: ReportSpec = Field(default_factory=ReportSpec)
+    #: a study that runs this scenario as its episode (``exocosim run`` runs the study)
+    study: StudySpec | None = None
 
     @field_validator("components")
     @classmethod

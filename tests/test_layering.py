@@ -25,7 +25,7 @@ ALLOWED_COSIM = {"controllers": SHARED, "planners": SHARED, "plant": SHARED,
 #: domain packages each package must not import at all
 FORBIDDEN = {"fmus": {"controllers", "planners"},
              "plant": {"controllers", "planners", "fmus"},
-             "cosim": {"controllers", "planners", "plant"}}
+             "cosim": {"controllers", "planners", "plant", "experiments"}}
 
 
 def imports(path: Path) -> set[str]:
