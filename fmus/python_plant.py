@@ -74,16 +74,24 @@ and the check that doStep continues where the plant is live in the shared slave 
 What the build does
 -------------------
 It copies the package into the FMU's resources under a hash-unique package name
-(``exocosim_<fmu_name>_<hash>``: the hash covers the package's sources, this builder, the
-slave base class and the structural values), and the slave base class under
+(``exocosim_<fmu_name>_<hash>``: the hash covers the package's files, this builder, the slave
+base class and the structural values), and the slave base class beside it as
 ``<that name>_base``, so two plant FMUs, or two builds of one, never collide in
-``sys.modules``. It writes a small slave script whose class derives from the base class
-under the local name ``Fmi2Slave`` (pythonfmu's binary finds the class by the regular
-expression ``^class (\\w+)\\(\\s*Fmi2Slave\\s*\\)\\s*:``) and carries the resolved table as
-literals. pythonfmu builds the FMU in a subprocess (it imports the script and changes
-``sys.path``); the build then completes modelDescription.xml, which pythonfmu 0.7 cannot:
-units with their SI base-unit definitions, ``dependencies`` on every output, and the
-description.
+``sys.modules``. It writes a small slave script (``<that name>_slave``) whose class derives
+from the base class under the local name ``Fmi2Slave`` (what pythonfmu's tools look for) and
+carries the resolved table as literals. pythonfmu builds the FMU in a subprocess (it imports
+the script and changes ``sys.path``); the build then completes modelDescription.xml, which
+pythonfmu 0.7 cannot: units with their SI base-unit definitions (fmus/fmi_units.py),
+``dependencies`` on every output from FEEDTHROUGH, Real start values that round-trip
+(pythonfmu writes 16 significant digits, one short of a double), and the description.
+
+pythonfmu 0.7 pitfalls met here (besides DESIGN.md "Known pitfalls" and cosim/fmu.py, whose
+workarounds stay): its binary evaluates the slave script into a fresh namespace per
+instance and releases it; unless a function defined in the script references that namespace,
+the second instantiation reads freed memory (valgrind) and crashes or hangs. The generated
+script therefore defines ``__init__``. A package is checked before it is packed: absolute
+imports of exocosim's packages (or of itself) are an error naming file and line, because
+inside the FMU they would fail or load another version of the code.
 """
 
 from __future__ import annotations
@@ -125,7 +133,8 @@ _OPTIONAL = {"CLASS_NAME": None, "REQUIRES": (), "FEEDTHROUGH": (), "SETTINGS": 
              "STRUCTURAL": ()}
 #: absolute imports a plant package must not make (it runs inside the FMU without exocosim);
 #: cosim.errors and cosim.kernels are allowed inside try/except ImportError
-_PROJECT = ("plant", "fmus", "controllers", "planners", "cosim", "exocosim")
+_PROJECT = ("plant", "fmus", "controllers", "planners", "cosim", "exocosim", "tests",
+            "benchmarks")
 _ALLOWED = ("cosim.errors", "cosim.kernels", "cosim")
 _SKIP = ("__pycache__",)
 _SKIP_SUFFIXES = (".pyc", ".nbi", ".nbc")
@@ -285,7 +294,7 @@ def check_imports(package_dir: Path) -> None:
     """A plant package imports its own modules relatively: an absolute import of exocosim's
     packages would fail inside the FMU (where exocosim may be missing) or, worse, silently use
     another version of the code."""
-    bad = []
+    bad, own = [], Path(package_dir).name
     for path in package_files(package_dir):
         if path.suffix != ".py":
             continue
@@ -296,7 +305,8 @@ def check_imports(package_dir: Path) -> None:
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names = [node.module]
             for name in names:
-                if name.split(".")[0] in _PROJECT and name not in _ALLOWED:
+                top = name.split(".")[0]
+                if (top in _PROJECT or top == own) and name not in _ALLOWED:
                     bad.append(f"{path}:{node.lineno}: imports {name}")
     if bad:
         raise BuildError("a plant package must import its own modules relatively (from .params "
@@ -353,19 +363,20 @@ def resolve(package_dir: Path, **structural: int) -> Plant:
     values = _structural(t, structural)
     tag = _tag(package_dir, values)
     package = f"exocosim_{t['FMU_NAME']}_{tag}"
+    units: dict[str, str] = {}
+    _load_package(package_dir, package)
+    try:        # the plant's own checks of the structural values come first
+        params = _parameters(t, package, values, units)
+        settings = _settings(t, package, units)
+        _class(package, t["STEPPER"], f"{t['_path']}: STEPPER")
+    finally:
+        _unload(package)
     inputs, outputs = _ports(t, "INPUTS", values), _ports(t, "OUTPUTS", values)
     state = _ports(t, "STATE_PARAMETERS", values)
     plant = Plant(package_dir, t["FMU_NAME"],
                   t["CLASS_NAME"] or "".join(w.title() for w in t["FMU_NAME"].split("_")),
                   str(t["DESCRIPTION"]), tuple(t["REQUIRES"]), inputs, outputs,
-                  _feedthrough(t, inputs, outputs), values)
-    _load_package(package_dir, package)
-    try:
-        params = _parameters(t, package, values, plant)
-        settings = _settings(t, package, plant)
-        _class(package, t["STEPPER"], f"{t['_path']}: STEPPER")
-    finally:
-        _unload(package)
+                  _feedthrough(t, inputs, outputs), values, units=units)
     for port in (*inputs, *outputs, *state):
         for var in port.variables:
             if port.unit is not None:
@@ -408,13 +419,13 @@ def _feedthrough(t: dict[str, Any], inputs: list[Port], outputs: list[Port]
 
 
 def _parameters(t: dict[str, Any], package: str, structural: Mapping[str, int],
-                plant: Plant) -> list[list[Any]]:
+                units: dict[str, str]) -> list[list[Any]]:
     where = f"{t['_path']}: PARAMS"
     cls = _class(package, t["PARAMS"], where)
     try:
-        defaults = cls.from_mapping(dict(structural), where=plant.fmu_name).as_dict()
+        defaults = cls.from_mapping(dict(structural), where=t["FMU_NAME"]).as_dict()
     except ValueError as exc:
-        raise BuildError(f"{plant.fmu_name}: the structural values {dict(structural)} are not "
+        raise BuildError(f"{t['FMU_NAME']}: the structural values {dict(structural)} are not "
                          f"valid parameters: {exc}") from exc
     missing = sorted(set(structural) - set(defaults))
     if missing:
@@ -428,12 +439,12 @@ def _parameters(t: dict[str, Any], package: str, structural: Mapping[str, int],
         unit = _unit(cls, name) if typ == "Real" else None
         if unit is not None:
             base_units(unit)
-            plant.units[name] = unit
+            units[name] = unit
         out.append([name, typ, value, ""])
     return out
 
 
-def _settings(t: dict[str, Any], package: str, plant: Plant) -> list[list[Any]]:
+def _settings(t: dict[str, Any], package: str, units: dict[str, str]) -> list[list[Any]]:
     if t["SETTINGS"] is None:
         return []
     where = f"{t['_path']}: SETTINGS"
@@ -448,7 +459,7 @@ def _settings(t: dict[str, Any], package: str, plant: Plant) -> list[list[Any]]:
         unit = _unit(cls, f.name) if typ == "Real" else None
         if unit is not None:
             base_units(unit)
-            plant.units[f.name] = unit
+            units[f.name] = unit
         out.append([f.name, typ, value, ""])
     return out
 

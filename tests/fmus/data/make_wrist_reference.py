@@ -12,6 +12,7 @@ import numpy as np
 
 from plant import wrist as w
 
+
 def inputs(k, scale=1.0):
     t = k * 1e-3
     return [scale * 0.4 * math.sin(5 * t), scale * (0.3 * math.cos(3 * t) - 0.1),
