@@ -53,9 +53,12 @@ def _parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check-plant", help="check a plant FMU against a plant contract")
     c.add_argument("fmu", help="path to a .fmu or a built-in FMU name")
-    c.add_argument("--contract", default="wrist", help="contract name (default: wrist)")
+    c.add_argument("--contract", default="wrist",
+                   help="contract name, a file in plant/contracts/ (default: wrist; also arm)")
     c.add_argument("--map", action="append", default=[], metavar="CONTRACT=FMU_NAME",
                    help="the FMU's name for a contract port (repeatable)")
+    c.add_argument("--size", action="append", default=[], metavar="NAME=N",
+                   help="a named size of the contract, e.g. n=5 active joints (repeatable)")
 
     k = sub.add_parser("compare", help="the metrics of several run folders side by side")
     k.add_argument("runs", nargs="+", type=Path)
@@ -162,20 +165,27 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _check_plant(args: argparse.Namespace) -> int:
-    from .contract import CONTRACTS, check_plant
+    from .contract import check_plant, contracts
 
-    if args.contract not in CONTRACTS:
-        print(f"error: no contract '{args.contract}'; contracts: {', '.join(CONTRACTS)}",
+    if args.contract not in contracts():
+        print(f"error: no contract '{args.contract}'; contracts: {', '.join(contracts())}",
               file=sys.stderr)
         return 2
-    mapping = {}
+    mapping, sizes = {}, {}
     for item in args.map:
         key, sep, val = item.partition("=")
         if not sep:
             print(f"error: --map expects CONTRACT=FMU_NAME, found {item!r}", file=sys.stderr)
             return 2
         mapping[key] = val
-    report = check_plant(_fmu_arg(args.fmu), args.contract, mapping)
+    for item in args.size:
+        key, sep, val = item.partition("=")
+        if not sep or not val.isdigit():
+            print(f"error: --size expects NAME=N with an integer N, found {item!r}",
+                  file=sys.stderr)
+            return 2
+        sizes[key] = int(val)
+    report = check_plant(_fmu_arg(args.fmu), args.contract, mapping, sizes=sizes)
     print(report.render())
     return 0 if report.passed else 1
 

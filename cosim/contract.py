@@ -1,66 +1,166 @@
 """Plant contracts, and the check that runs a plant FMU through one.
 
-A contract lists the ports a plant must have (name, causality, size, unit, meaning) and the
-sign convention. A plant that follows it replaces ours with no other change; one that does not
-can still be used by mapping its names in the scenario's connections (with ``gain: -1`` for a
+A contract lists the ports a plant must have (name, causality, size, unit, meaning), the sign
+convention, the coordinates with their range of motion, and the step-response probe. The
+contracts are data: one YAML file each in plant/contracts/ (``wrist``, ``arm``), read here
+into :class:`Contract` (a strict schema; a bad file is reported with its path and field), and
+the tables of docs/plant-contract.md are generated from them (:mod:`cosim.contract_docs`).
+
+A plant that follows a contract replaces ours with no other change; one that does not can
+still be used by mapping its names in the scenario's connections (with ``gain: -1`` for a
 flipped sign and unit conversion from its declared units). :func:`check_plant` says plainly
-what fits and what does not, then runs a short step response: a small positive generalized
-torque on each coordinate in turn must give finite outputs, a positive displacement of that
-coordinate (the sign convention), and a velocity output consistent with the position's
-finite difference. The full contract text is docs/plant-contract.md.
+what fits and what does not, then runs a short step response: a small positive torque on the
+probe input of each coordinate in turn must give finite outputs, a positive displacement of
+that coordinate relative to the response with no input (the sign convention), and a velocity
+output consistent with the position's finite difference.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from . import units
-from .errors import UnitError
+from .errors import ScenarioError, UnitError
 from .fmu import FMUComponent, FMUInfo
 from .plan import expand
 
+#: where the contracts live: one <name>.yaml each
+CONTRACT_DIR = Path(__file__).resolve().parent.parent / "plant" / "contracts"
 
-@dataclass(frozen=True)
-class PortSpec:
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PortSpec(_Strict):
     name: str
-    causality: str
-    size: int
+    causality: Literal["input", "output"]
+    #: elements name[1..size]; None: a scalar; a str: a name in Contract.sizes
+    size: int | str | None
     unit: str
     meaning: str
     required: bool = True
 
 
-@dataclass(frozen=True)
-class Contract:
+class StateParameter(_Strict):
     name: str
-    ports: tuple[PortSpec, ...]
-    #: input used for the step response, the position it must move, and its velocity
-    probe_input: str
+    size: int | str | None
+    unit: str
+    meaning: str
+
+
+class Coordinate(_Strict):
+    variable: str
+    name: str
+    meaning: str
+    positive: str
+    zero: str
+    rom_min_deg: float
+    rom_max_deg: float
+    rom_source: str
+
+    @model_validator(mode="after")
+    def _range(self) -> Coordinate:
+        if not self.rom_min_deg < self.rom_max_deg:
+            raise ValueError(f"{self.variable}: rom_min_deg ({self.rom_min_deg}) must be < "
+                             f"rom_max_deg ({self.rom_max_deg})")
+        return self
+
+
+class Probe(_Strict):
+    #: input the step response pushes, the position it must move, and its velocity
+    input: str
     position: str
     velocity: str
-    probe_nm: float = 0.05
+    torque_nm: float = 0.05
+    seconds: float = 0.2
+    step_s: float = 0.001
 
 
-WRIST = Contract(
-    "wrist",
-    (
-        PortSpec("tau_exo", "input", 2, "N.m", "actuator torques u_e (Eq. (2))"),
-        PortSpec("tau_human", "input", 2, "N.m", "human torque u1, generalized"),
-        PortSpec("tau_tremor", "input", 2, "N.m", "tremor torque, generalized"),
-        PortSpec("tau_dist", "input", 2, "N.m", "disturbance J_w^T w, generalized"),
-        PortSpec("q", "output", 2, "rad", "q[1] = RUD, q[2] = FE"),
-        PortSpec("qd", "output", 2, "rad/s", "time derivative of q"),
-        PortSpec("theta", "output", 2, "rad", "actuator angles", required=False),
-        PortSpec("constraint_error", "output", 1, "m", "loop-closure residual",
-                 required=False),
-    ),
-    probe_input="tau_human", position="q", velocity="qd",
-)
+class Contract(_Strict):
+    name: str
+    title: str
+    #: the built-in FMU that follows it
+    builtin: str
+    source: str
+    equation: str
+    equation_notes: str
+    sign: str
+    #: named sizes (``n: 3``) that ports may use
+    sizes: dict[str, int] = {}
+    coordinates: tuple[Coordinate, ...]
+    ports: tuple[PortSpec, ...]
+    state_parameters: tuple[StateParameter, ...] = ()
+    probe: Probe
 
-CONTRACTS = {c.name: c for c in (WRIST,)}
+    @model_validator(mode="after")
+    def _consistent(self) -> Contract:
+        names = [p.name for p in self.ports]
+        for p in (*self.ports, *self.state_parameters):
+            if isinstance(p.size, str) and p.size not in self.sizes:
+                raise ValueError(f"port '{p.name}': size '{p.size}' is not in sizes "
+                                 f"({', '.join(self.sizes) or 'none'})")
+        for what in ("input", "position", "velocity"):
+            if getattr(self.probe, what) not in names:
+                raise ValueError(f"probe.{what}: '{getattr(self.probe, what)}' is not a port "
+                                 f"({', '.join(names)})")
+        n_q = self.size_of(self.port(self.probe.position).size)
+        if len(self.coordinates) != n_q:
+            raise ValueError(f"{len(self.coordinates)} coordinates for a position port of "
+                             f"{n_q} elements")
+        return self
+
+    def port(self, name: str) -> PortSpec:
+        return next(p for p in self.ports if p.name == name)
+
+    def size_of(self, size: int | str | None, sizes: dict[str, int] | None = None) -> int:
+        """Number of elements of a port of ``size`` (a scalar counts 1)."""
+        if size is None:
+            return 1
+        if isinstance(size, str):
+            return {**self.sizes, **(sizes or {})}[size]
+        return size
+
+
+def load_contract(path: str | Path) -> Contract:
+    """Read one contract file; errors name the file and the field."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+        return Contract.model_validate(data)
+    except (OSError, yaml.YAMLError) as exc:
+        raise ScenarioError(f"{path}: cannot read the contract: {exc}") from exc
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(str(x) for x in e['loc']) or '(top)'}: {e['msg']}"
+                             for e in exc.errors())
+        raise ScenarioError(f"{path}: {problems}") from None
+
+
+@functools.cache
+def contracts(folder: Path = CONTRACT_DIR) -> dict[str, Contract]:
+    """Every contract in ``folder``, by name (the file stem must equal the name)."""
+    out = {}
+    for path in sorted(Path(folder).glob("*.yaml")):
+        c = load_contract(path)
+        if c.name != path.stem:
+            raise ScenarioError(f"{path}: name '{c.name}' differs from the file name")
+        out[c.name] = c
+    return out
+
+
+def get_contract(name: str) -> Contract:
+    """The contract ``name``; an unknown name lists the known ones."""
+    known = contracts()
+    if name not in known:
+        raise KeyError(f"no contract '{name}'; contracts: {', '.join(known)}")
+    return known[name]
 
 
 @dataclass
@@ -85,12 +185,16 @@ class CheckReport:
 
 
 def check_plant(path: str | Path, contract: str = "wrist",
-                mapping: dict[str, str] | None = None, step_s: float = 0.001,
-                seconds: float = 0.2) -> CheckReport:
+                mapping: dict[str, str] | None = None, step_s: float | None = None,
+                seconds: float | None = None, sizes: dict[str, int] | None = None
+                ) -> CheckReport:
     """Check the FMU at ``path`` against ``contract``; ``mapping`` maps contract port names to
-    the FMU's names (``{"q": "angles"}``)."""
-    spec = CONTRACTS[contract]
+    the FMU's names (``{"q": "angles"}``); ``sizes`` overrides the contract's named sizes
+    (``{"n": 5}`` for an arm with five active joints); ``step_s`` and ``seconds`` the probe's."""
+    spec = get_contract(contract)
     mapping = mapping or {}
+    step_s = spec.probe.step_s if step_s is None else step_s
+    seconds = spec.probe.seconds if seconds is None else seconds
     info = FMUInfo.read(path)
     rep = CheckReport(Path(path), contract)
     names: dict[str, list[str]] = {}
@@ -101,9 +205,10 @@ def check_plant(path: str | Path, contract: str = "wrist",
             (rep.problems if port.required else rep.notes).append(
                 f"{port.causality} '{fmu_name}' ({port.meaning}) is missing")
             continue
-        if len(found) != port.size:
+        size = spec.size_of(port.size, sizes)
+        if len(found) != size:
             rep.problems.append(f"'{fmu_name}' has {len(found)} elements, the contract "
-                                f"needs {port.size}")
+                                f"needs {size}")
             continue
         var = info.variables[found[0]]
         if var.causality != port.causality:
@@ -115,12 +220,17 @@ def check_plant(path: str | Path, contract: str = "wrist",
             unit_note = "" if f == 1.0 else f" (converted from {var.unit}, factor {f:g})"
             if var.unit is None:
                 unit_note = " (no unit declared: assumed " + (port.unit or "1") + ")"
-            rep.ok.append(f"{port.causality} '{fmu_name}'[{port.size}] {port.unit}"
+            rep.ok.append(f"{port.causality} '{fmu_name}'[{size}] {port.unit}"
                           f"{unit_note}")
             names[port.name] = found
         except UnitError as exc:
             rep.problems.append(str(exc))
-    if all(k in names for k in (spec.probe_input, spec.position, spec.velocity)):
+    for par in spec.state_parameters:
+        if expand(mapping.get(par.name, par.name), info.variables) is None:
+            rep.notes.append(f"no parameter '{par.name}' ({par.meaning}, {par.unit}): the "
+                             "initial state cannot be set by name")
+    probe = spec.probe
+    if all(k in names for k in (probe.input, probe.position, probe.velocity)):
         _step_response(info, spec, names, rep, step_s, seconds)
     return rep
 
@@ -132,8 +242,8 @@ def _simulate(info: FMUInfo, inp: str | None, probe: float, names: dict[str, lis
         fmu.instantiate()
         fmu.connect_inputs([inp] if inp else [])
         fmu.initialize()
-        pos = [fmu.output_names.index(n) for n in names[spec.position]]
-        vel = [fmu.output_names.index(n) for n in names[spec.velocity]]
+        pos = [fmu.output_names.index(n) for n in names[spec.probe.position]]
+        vel = [fmu.output_names.index(n) for n in names[spec.probe.velocity]]
         qs, vs = [fmu.y[pos].copy()], [fmu.y[vel].copy()]
         if inp:
             fmu.u[:] = probe
@@ -151,33 +261,32 @@ def _step_response(info: FMUInfo, spec: Contract, names: dict[str, list[str]],
     """Probe each coordinate with a small torque; compare with the zero-input response so that
     gravity and passive stiffness (the plant need not start at rest) do not mask the sign."""
     n_steps = round(seconds / h)
+    probe, torque = spec.probe, spec.probe.torque_nm
     free = _simulate(info, None, 0.0, names, spec, h, n_steps)
     if isinstance(free, str):
         rep.problems.append(free)
         return
     q_free, _ = free
-    for j, inp in enumerate(names[spec.probe_input]):
-        out = _simulate(info, inp, spec.probe_nm, names, spec, h, n_steps)
+    for j, inp in enumerate(names[probe.input]):
+        out = _simulate(info, inp, torque, names, spec, h, n_steps)
         if isinstance(out, str):
             rep.problems.append(out)
             return
         q, v = out
         moved = (q[-1, j] - q_free[-1, j])
+        pos, vel = names[probe.position][j], names[probe.velocity][j]
         if moved > 0:
-            rep.ok.append(f"+{spec.probe_nm} N.m on {inp} moves {names[spec.position][j]} "
-                          f"by {moved:+.3g} rad more than with no input in {seconds:g} s "
-                          "(positive, as the contract says)")
+            rep.ok.append(f"+{torque:g} N.m on {inp} moves {pos} by {moved:+.3g} rad more "
+                          f"than with no input in {seconds:g} s (positive, as the contract "
+                          "says)")
         else:
-            rep.problems.append(f"+{spec.probe_nm} N.m on {inp} moves "
-                                f"{names[spec.position][j]} by {moved:+.3g} rad relative to "
-                                "no input: the sign is flipped (map it with gain: -1) or the "
-                                "input does nothing")
+            rep.problems.append(f"+{torque:g} N.m on {inp} moves {pos} by {moved:+.3g} rad "
+                                "relative to no input: the sign is flipped (map it with "
+                                "gain: -1) or the input does nothing")
         fd = np.gradient(q[:, j], h)
         scale = max(np.max(np.abs(v[:, j])), 1e-12)
         err = np.max(np.abs(fd[2:-2] - v[2:-2, j])) / scale
         if err < 0.05:
-            rep.ok.append(f"{names[spec.velocity][j]} matches d/dt "
-                          f"{names[spec.position][j]} (max rel. error {err:.2g})")
+            rep.ok.append(f"{vel} matches d/dt {pos} (max rel. error {err:.2g})")
         else:
-            rep.problems.append(f"{names[spec.velocity][j]} differs from d/dt "
-                                f"{names[spec.position][j]} by {err:.2g} (relative)")
+            rep.problems.append(f"{vel} differs from d/dt {pos} by {err:.2g} (relative)")
