@@ -6,7 +6,7 @@ kernel here repeats their floating-point operations one for one (same order, sam
 parenthesisation, no fastmath and hence no FMA contraction), so the results agree to the last
 bit except where a math function rounds differently (``hypot``: CPython has its own, numba
 calls libm's; a difference of one ulp there moves the results by about 1e-16 relative).
-tests/plant/test_wrist_model_numba.py checks them against the reference to 1e-12.
+tests/plant/wrist/test_kernels.py checks them against the reference to 1e-12.
 
 Every kernel takes ``consts``, the model's constants in the order of :data:`CONSTS`, and
 returns 0, or ``i + 1`` when loop ``i`` cannot close at the given q_RUD (the caller raises the
