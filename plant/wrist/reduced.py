@@ -133,6 +133,11 @@ class WristModel:
         self._r = p.crank_length_m
         self._p = self._parameter_vector(hand_link_inertia(p), crank_link_inertia(p))
         self._pl = self._p.tolist()
+        #: the inertial parameters M(q) needs, unpacked once (mass_terms runs in every step
+        #: of the plant's stepper, through AccelerationJump)
+        pl = self._pl
+        self._m_consts = (pl[0], pl[1], pl[2], pl[4], pl[5], pl[6], pl[7], pl[8], pl[9],
+                          pl[10], pl[13], self._d)
         self._k = (p.stiffness_rud_nm_per_rad, p.stiffness_coupling_nm_per_rad,
                    p.stiffness_fe_nm_per_rad)
         self._dmp = (p.damping_rud_nms_per_rad, p.damping_coupling_nms_per_rad,
@@ -225,13 +230,13 @@ class WristModel:
         """psi_i' and psi_i'' at sin, cos of q_RUD = (s, c) with the crank angle phi given
         (theta_i - q_FE + crank_neutral_angle_rad) instead of solved from the loop closure:
         the stepper's AccelerationJump reads phi from the Exudyn state."""
-        return self._psi_rates(*self._loop_vectors(s, c, i), phi)
+        rcx, rcy, ex, ey, ez = self._loop_vectors(s, c, i)
+        return self._psi_rates(rcx, rcy, ex, ey, ez, phi)
 
     def mass_terms(self, s: float, c: float, d0: float, d1: float) -> tuple[float, float, float]:
         """(M11, M12, M22) of M(q) in q = (RUD, FE) at sin, cos of q_RUD = (s, c) and
         psi_i' = (d0, d1): the one closed form of M (module docstring; Eq. (1))."""
-        m, mcx, mcy, _, ixx, ixy, ixz, iyy, iyz, izz, i1, _, _, i2, _, _ = self._pl[:16]
-        d = self._d
+        m, mcx, mcy, ixx, ixy, ixz, iyy, iyz, izz, i1, i2, d = self._m_consts
         return (izz + i1 * d0 * d0 + i2 * d1 * d1,
                 ixz * s + iyz * c + i1 * d0 + i2 * d1,
                 ixx * s * s + 2.0 * ixy * s * c + iyy * c * c + m * d * d
