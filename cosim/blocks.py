@@ -1,120 +1,115 @@
-"""The master's adapter around a Python :class:`~cosim.block.Block`.
+"""Python blocks in the master: their description for the plan, and the component that runs one.
 
-It gives a block the same face as :class:`~cosim.fmu.FMUComponent`: scalar input and output
-names (``q[1]..q[n]``), variables with causality and unit, a contiguous input buffer ``u``
-and an output buffer ``y`` that can be rebound to the master's signal vector, and
-``initialize`` / ``step`` / ``close``. Blocks never see this module.
+:func:`describe_block` turns a block class and its scenario parameters into what the plan
+keeps (validated Params, the port records of ``ports(p)``, the variable table), without
+constructing the block. :class:`BlockComponent` gives a constructed block the master's
+:class:`~cosim.component.Component` face: scalar input and output names (``q[1]..q[n]``), a
+contiguous input buffer ``u`` and an output buffer ``y`` bound to the master's signal vector.
+Blocks never see this module.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .block import Block
+from .block import Block, BlockParams, Port, PortSpec
+from .classpath import ClassPathError, resolve_class
 from .errors import BlockError, ScenarioError
 from .fmu import Variable
 
-#: packages whose classes a scenario may name with a plain dotted path
-PROJECT_PACKAGES = ("controllers", "planners", "plant", "cosim", "fmus")
+if TYPE_CHECKING:
+    from .plan import ComponentPlan
 
 
 def resolve_block_class(spec: str, base_dir: Path | None = None) -> type[Block]:
-    """``controllers.adaptive.AdaptiveController`` (this project) or ``module:Class`` /
-    ``path/to/file.py:Class`` (a module the user names explicitly). Nothing else is imported.
-    """
-    if ":" in spec:
-        module_name, _, cls_name = spec.rpartition(":")
-        if module_name.endswith(".py"):
-            path = Path(module_name)
-            if not path.is_absolute() and base_dir is not None:
-                path = base_dir / path
-            if not path.exists():
-                raise ScenarioError(f"block module file '{path}' not found")
-            mod_key = f"exocosim_user_{abs(hash(str(path.resolve())))}"
-            s = importlib.util.spec_from_file_location(mod_key, path)
-            module = importlib.util.module_from_spec(s)
-            sys.modules[mod_key] = module
-            s.loader.exec_module(module)
-        else:
-            module = _import(module_name, spec)
-    else:
-        module_name, _, cls_name = spec.rpartition(".")
-        if not module_name or module_name.split(".")[0] not in PROJECT_PACKAGES:
-            raise ScenarioError(
-                f"block '{spec}': a dotted path must point into this project's packages "
-                f"({', '.join(PROJECT_PACKAGES)}); for your own module write 'module:Class' "
-                "or 'file.py:Class'")
-        module = _import(module_name, spec)
-    cls = getattr(module, cls_name, None)
-    if cls is None:
-        import difflib
-
-        names = [n for n, v in vars(module).items() if isinstance(v, type)
-                 and issubclass(v, Block) and v is not Block]
-        close = difflib.get_close_matches(cls_name, names, n=3)
-        hint = f"; did you mean {', '.join(close)}?" if close else \
-            f"; blocks there: {', '.join(names) or 'none'}"
-        raise ScenarioError(f"module '{module.__name__}' has no class '{cls_name}'{hint}")
-    if not (isinstance(cls, type) and issubclass(cls, Block)):
-        raise ScenarioError(f"'{spec}' is not a subclass of cosim.block.Block")
-    return cls
-
-
-def _import(module_name: str, spec: str):  # noqa: ANN202 - returns a module
+    """The block class of a scenario's ``block:`` (syntax: :mod:`cosim.classpath`)."""
     try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        raise ScenarioError(f"block '{spec}': cannot import module '{module_name}' "
-                            f"({exc})") from None
+        return resolve_class(spec, base=Block, base_dir=base_dir)
+    except ClassPathError as exc:
+        raise ScenarioError(str(exc)) from None
+
+
+@dataclass(frozen=True)
+class BlockDescription:
+    """What the plan knows of a block without constructing it."""
+
+    block_class: type[Block]
+    params: BlockParams
+    ports: tuple[PortSpec, ...]
+    variables: dict[str, Variable]
+    input_names: list[str]
+    output_names: list[str]
+
+
+def describe_block(cls: type[Block], params: BlockParams, period_s: float
+                   ) -> BlockDescription:
+    """Ports, variables and checks of ``cls`` with validated ``params``; raises what
+    ``ports`` and ``check`` raise (OldStyleBlockError for a block without ``ports``)."""
+    ports = tuple(cls.declared_ports(params))
+    cls.check(params, period_s)
+    variables: dict[str, Variable] = {}
+    names: dict[str, list[str]] = {"input": [], "output": []}
+    for spec in ports:
+        deps = [] if spec.causality == "output" and not cls.feedthrough else None
+        for n, start in zip(spec.element_names(), spec.starts()):
+            variables[n] = Variable(n, -1, "Real", spec.causality, "discrete", None, spec.unit,
+                                    float(start), spec.description, depends_on=deps)
+            names[spec.causality].append(n)
+    tunable = set(type(params).tunable_fields())
+    for pname, field in type(params).model_fields.items():
+        variables[pname] = Variable(pname, -1, "Parameter", "parameter",
+                                    "tunable" if pname in tunable else "fixed", None, None,
+                                    getattr(params, pname), field.description or "")
+    return BlockDescription(cls, params, ports, variables, names["input"], names["output"])
 
 
 class BlockComponent:
     """A block inside a run. All inputs are always read (unconnected ones hold their start)."""
 
-    kind = "block"
-
     def __init__(self, name: str, block: Block):
         self.name = name
         self.block = block
-        self.variables: dict[str, Variable] = {}
-        self.output_names: list[str] = []
-        self.input_names: list[str] = []
-        for port in block.inputs.values():
-            for i, n in enumerate(port.element_names()):
-                self.variables[n] = Variable(n, -1, "Real", "input", "discrete", None,
-                                             port.unit, float(port.start[i]), port.description)
-                self.input_names.append(n)
-        for port in block.outputs.values():
-            for i, n in enumerate(port.element_names()):
-                self.variables[n] = Variable(n, -1, "Real", "output", "discrete", None,
-                                             port.unit, float(port.start[i]), port.description)
-                self.output_names.append(n)
-        for pname, field in type(block.p).model_fields.items():
-            self.variables[pname] = Variable(pname, -1, "Parameter", "parameter", "tunable",
-                                             None, None, getattr(block.p, pname),
-                                             field.description or "")
-        if not block.feedthrough:
-            for n in self.output_names:
-                self.variables[n].depends_on = []
+        self.input_names = [n for p in block.inputs.values() for n in p.element_names()]
+        self.output_names = [n for p in block.outputs.values() for n in p.element_names()]
+        self._input_index = {n: i for i, n in enumerate(self.input_names)}
         self.u = np.zeros(len(self.input_names))
         self.y = np.zeros(len(self.output_names))
         self._bind(self.u, block.inputs)
         self._bind(self.y, block.outputs)
 
+    @classmethod
+    def from_plan(cls, cp: ComponentPlan) -> BlockComponent:
+        """Construct the block of ``cp`` (this runs its ``setup``)."""
+        bcls = cp.block.block_class
+        try:
+            block = bcls(cp.block.params, seed=cp.seed, period_s=cp.period_s)
+        except Exception as exc:  # noqa: BLE001 - the block's own code; located here
+            raise BlockError(f"block '{cp.name}' ({bcls.__name__}): setup failed: "
+                             f"{type(exc).__name__}: {exc}") from exc
+        return cls(cp.name, block)
+
+    @property
+    def backend(self) -> str | None:
+        return getattr(self.block, "backend", None)
+
     @staticmethod
-    def _bind(buf: np.ndarray, ports: dict) -> None:
+    def _bind(buf: np.ndarray, ports: dict[str, Port]) -> None:
         i = 0
         for port in ports.values():
             port.rebind(buf[i:i + port.size])
             i += port.size
 
     def connect_inputs(self, names: list[str]) -> list[str]:
+        """Every input is in ``u`` (the unconnected ones keep their start there); ``names``
+        must be inputs of this block."""
+        unknown = [n for n in names if n not in self._input_index]
+        if unknown:
+            raise ValueError(f"block '{self.name}' has no input {', '.join(unknown)}")
         return list(self.input_names)
 
     def bind_outputs(self, view: np.ndarray) -> None:
@@ -122,28 +117,28 @@ class BlockComponent:
         self.y = view
         self._bind(view, self.block.outputs)
 
+    def bind_inputs(self, view: np.ndarray) -> bool:
+        """Blocks keep their own input buffer (a block may write into its inputs' arrays)."""
+        return False
+
     def set_value(self, name: str, value: Any) -> None:
-        var = self.variables[name]
-        if var.causality == "parameter":
-            try:
-                self.block.set_parameter(name, value)
-            except Exception as exc:
-                raise BlockError(f"block '{self.name}': cannot set parameter '{name}' to "
-                                 f"{value!r}: {exc}") from exc
-        elif var.causality == "input":
-            idx = self.input_names.index(name)
-            self.u[idx] = float(value)
-        else:
-            raise ScenarioError(f"block '{self.name}': '{name}' is an output; it cannot be set")
+        if name in self._input_index:
+            self.u[self._input_index[name]] = float(value)
+            return
+        try:
+            self.block.set_parameter(name, value)
+        except Exception as exc:  # noqa: BLE001 - validation or retune of the block
+            raise BlockError(f"block '{self.name}': cannot set parameter '{name}' to "
+                             f"{value!r}: {exc}") from exc
 
     def initialize(self) -> None:
         try:
             self.block.reset()
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - the block's own code; located here
             raise BlockError(f"block '{self.name}' ({type(self.block).__name__}): reset "
                              f"failed: {exc}") from exc
 
-    def stepper(self):  # noqa: ANN201 - same interface as FMUComponent.stepper
+    def stepper(self) -> Callable[[float, float], None]:
         return self.step
 
     def step(self, t: float, dt: float) -> None:
@@ -153,8 +148,5 @@ class BlockComponent:
             raise BlockError(f"block '{self.name}' ({type(self.block).__name__}) failed at "
                              f"t = {t:.6g} s: {type(exc).__name__}: {exc}") from exc
 
-    def terminate(self) -> None:
-        pass
-
     def close(self) -> None:
-        pass
+        """Nothing to free: the block is garbage collected with the run."""

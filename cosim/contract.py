@@ -82,6 +82,9 @@ class Probe(_Strict):
     torque_nm: float = 0.05
     seconds: float = 0.2
     step_s: float = 0.001
+    #: FMU parameters set before initialization for the probe runs, by contract name
+    #: (``q0[3]: 0.8``): a start inside the range of motion, away from the stops
+    start: dict[str, float] = {}
 
 
 class Contract(_Strict):
@@ -231,15 +234,19 @@ def check_plant(path: str | Path, contract: str = "wrist",
                              "initial state cannot be set by name")
     probe = spec.probe
     if all(k in names for k in (probe.input, probe.position, probe.velocity)):
-        _step_response(info, spec, names, rep, step_s, seconds)
+        _step_response(info, spec, names, rep, step_s, seconds, mapping)
     return rep
 
 
 def _simulate(info: FMUInfo, inp: str | None, probe: float, names: dict[str, list[str]],
-              spec: Contract, h: float, n_steps: int) -> tuple[np.ndarray, np.ndarray] | str:
-    """Positions and velocities over ``n_steps`` with ``inp`` held at ``probe`` (or no input)."""
+              spec: Contract, h: float, n_steps: int, start: dict[str, float]
+              ) -> tuple[np.ndarray, np.ndarray] | str:
+    """Positions and velocities over ``n_steps`` with ``inp`` held at ``probe`` (or no input),
+    from the FMU parameters ``start`` (FMU names)."""
     with FMUComponent("plant", info) as fmu:
         fmu.instantiate()
+        for name, value in start.items():
+            fmu.set_value(name, value)
         fmu.connect_inputs([inp] if inp else [])
         fmu.initialize()
         pos = [fmu.output_names.index(n) for n in names[spec.probe.position]]
@@ -256,19 +263,32 @@ def _simulate(info: FMUInfo, inp: str | None, probe: float, names: dict[str, lis
     return np.array(qs), np.array(vs)
 
 
+def _mapped(name: str, mapping: dict[str, str]) -> str:
+    """The FMU's name of the contract variable ``name`` (``q0[3]`` with q0 mapped)."""
+    base, bracket, rest = name.partition("[")
+    return mapping.get(base, base) + bracket + rest
+
+
 def _step_response(info: FMUInfo, spec: Contract, names: dict[str, list[str]],
-                   rep: CheckReport, h: float, seconds: float) -> None:
+                   rep: CheckReport, h: float, seconds: float, mapping: dict[str, str]
+                   ) -> None:
     """Probe each coordinate with a small torque; compare with the zero-input response so that
     gravity and passive stiffness (the plant need not start at rest) do not mask the sign."""
     n_steps = round(seconds / h)
     probe, torque = spec.probe, spec.probe.torque_nm
-    free = _simulate(info, None, 0.0, names, spec, h, n_steps)
+    start = {_mapped(name, mapping): value for name, value in probe.start.items()}
+    missing = [n for n in start if n not in info.variables]
+    if missing:
+        rep.notes.append(f"the probe's start {', '.join(missing)} is not in the FMU (map the "
+                         "contract's state parameters): those elements start at its defaults")
+    start = {n: v for n, v in start.items() if n not in missing}
+    free = _simulate(info, None, 0.0, names, spec, h, n_steps, start)
     if isinstance(free, str):
         rep.problems.append(free)
         return
     q_free, _ = free
     for j, inp in enumerate(names[probe.input]):
-        out = _simulate(info, inp, torque, names, spec, h, n_steps)
+        out = _simulate(info, inp, torque, names, spec, h, n_steps, start)
         if isinstance(out, str):
             rep.problems.append(out)
             return

@@ -57,11 +57,13 @@ def render(c: Contract) -> str:
                           for s in c.state_parameters)
         lines += ["", f"Initial state, as parameters the plant should expose: {state}."]
     pr = c.probe
+    start = (" from " + ", ".join(f"`{k}` = {v:g}" for k, v in pr.start.items())
+             if pr.start else "")
     lines += ["", f"`exocosim check-plant PLANT.fmu --contract {c.name}` probes each "
               f"coordinate with +{pr.torque_nm:g} N.m on `{pr.input}` for {pr.seconds:g} s at "
-              f"{pr.step_s * 1e3:g} ms steps: `{pr.position}` must move positive relative to "
-              f"the response with no input, and `{pr.velocity}` must match the finite "
-              f"difference of `{pr.position}`."]
+              f"{pr.step_s * 1e3:g} ms steps{start}: `{pr.position}` must move positive "
+              f"relative to the response with no input, and `{pr.velocity}` must match the "
+              f"finite difference of `{pr.position}`."]
     return "\n".join(lines)
 
 

@@ -24,8 +24,9 @@ imports only numpy, scipy and exudyn, its own modules with RELATIVE imports
     Python distributions the importing side needs, e.g. ``("exudyn", "numpy")``.
 ``INPUTS``, ``OUTPUTS``
     ``(name, size, unit, description)``; ``size`` is an int n >= 1 (variables ``name[1]`` ..
-    ``name[n]``, FMI 2 array style), ``None`` for a scalar ``name``, or the name of a
-    STRUCTURAL parameter whose value is the size. All are Real; inputs start at 0.
+    ``name[n]``, FMI 2 array style), ``None`` for a scalar ``name``, or a name: a STRUCTURAL
+    parameter, or an int attribute (a property such as ``n``) of the PARAMS instance built
+    from the structural values, whose value is the size. All are Real; inputs start at 0.
 ``FEEDTHROUGH`` (optional)
     ``(output, input)`` pairs of port names with direct feedthrough; every other output
     depends on the state only (an empty ``dependencies`` list in ModelStructure).
@@ -45,8 +46,9 @@ imports only numpy, scipy and exudyn, its own modules with RELATIVE imports
 ``STRUCTURAL`` (optional)
     ``(name, default, description)``: build-time integers, each also a PARAMS field (the
     slave passes them to ``from_mapping`` with the other parameters) and not an FMU
-    variable; a port ``size`` may name one. They become the registry's ``structural`` of the
-    FMU: a scenario sets them like parameters and each value set is its own build.
+    variable; a port ``size`` may name one, or a property of PARAMS derived from them. They
+    become the registry's ``structural`` of the FMU: a scenario sets them like parameters and
+    each value set is its own build.
 ``STEPPER``
     ``"module:Class"`` of the stepper.
 
@@ -210,7 +212,9 @@ def read_table(package_dir: Path) -> dict[str, Any]:
     return {**_OPTIONAL, **values, "_path": path}
 
 
-def _ports(t: dict[str, Any], key: str, structural: Mapping[str, int]) -> list[Port]:
+def _ports(t: dict[str, Any], key: str, sizes: Mapping[str, int]) -> list[Port]:
+    """The ports of table entry ``key``; ``sizes`` holds the named sizes (the structural
+    values and the integer attributes of the PARAMS instance built from them)."""
     where = f"{t['_path']}: {key}"
     ports, seen = [], set()
     for i, entry in enumerate(t[key]):
@@ -223,10 +227,11 @@ def _ports(t: dict[str, Any], key: str, structural: Mapping[str, int]) -> list[P
             raise BuildError(f"{where}[{i}]: name must be a new identifier, found {name!r}")
         seen.add(name)
         if isinstance(size, str):
-            if size not in structural:
-                raise BuildError(f"{where}[{i}] '{name}': size '{size}' is not a STRUCTURAL "
-                                 f"parameter ({', '.join(structural) or 'none'})")
-            size = structural[size]
+            if size not in sizes:
+                raise BuildError(f"{where}[{i}] '{name}': size '{size}' is neither a "
+                                 f"STRUCTURAL parameter nor an int attribute of PARAMS "
+                                 f"({', '.join(sizes) or 'none'})")
+            size = sizes[size]
         if size is not None and (isinstance(size, bool) or not isinstance(size, int)
                                  or size < 1):
             raise BuildError(f"{where}[{i}] '{name}': size must be an int >= 1, None (a "
@@ -366,13 +371,13 @@ def resolve(package_dir: Path, **structural: int) -> Plant:
     units: dict[str, str] = {}
     _load_package(package_dir, package)
     try:        # the plant's own checks of the structural values come first
-        params = _parameters(t, package, values, units)
+        params, sizes = _parameters(t, package, values, units)
         settings = _settings(t, package, units)
         _class(package, t["STEPPER"], f"{t['_path']}: STEPPER")
     finally:
         _unload(package)
-    inputs, outputs = _ports(t, "INPUTS", values), _ports(t, "OUTPUTS", values)
-    state = _ports(t, "STATE_PARAMETERS", values)
+    inputs, outputs = _ports(t, "INPUTS", sizes), _ports(t, "OUTPUTS", sizes)
+    state = _ports(t, "STATE_PARAMETERS", sizes)
     plant = Plant(package_dir, t["FMU_NAME"],
                   t["CLASS_NAME"] or "".join(w.title() for w in t["FMU_NAME"].split("_")),
                   str(t["DESCRIPTION"]), tuple(t["REQUIRES"]), inputs, outputs,
@@ -419,11 +424,15 @@ def _feedthrough(t: dict[str, Any], inputs: list[Port], outputs: list[Port]
 
 
 def _parameters(t: dict[str, Any], package: str, structural: Mapping[str, int],
-                units: dict[str, str]) -> list[list[Any]]:
+                units: dict[str, str]) -> tuple[list[list[Any]], dict[str, int]]:
+    """The FMU parameters of PARAMS at the structural values, and the named sizes: the
+    structural values and the int attributes (properties included) of that PARAMS instance
+    that are not FMU parameters, such as a number of joints ``n``."""
     where = f"{t['_path']}: PARAMS"
     cls = _class(package, t["PARAMS"], where)
     try:
-        defaults = cls.from_mapping(dict(structural), where=t["FMU_NAME"]).as_dict()
+        instance = cls.from_mapping(dict(structural), where=t["FMU_NAME"])
+        defaults = instance.as_dict()
     except ValueError as exc:
         raise BuildError(f"{t['FMU_NAME']}: the structural values {dict(structural)} are not "
                          f"valid parameters: {exc}") from exc
@@ -441,7 +450,14 @@ def _parameters(t: dict[str, Any], package: str, structural: Mapping[str, int],
             base_units(unit)
             units[name] = unit
         out.append([name, typ, value, ""])
-    return out
+    sizes = dict(structural)
+    for name in dir(instance):
+        if name.startswith("_") or name in defaults:
+            continue
+        value = getattr(instance, name, None)
+        if isinstance(value, int) and not isinstance(value, bool):
+            sizes[name] = value
+    return out, sizes
 
 
 def _settings(t: dict[str, Any], package: str, units: dict[str, str]) -> list[list[Any]]:

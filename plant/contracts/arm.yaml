@@ -64,6 +64,9 @@ probe:
   input: tau_e
   position: q
   velocity: qd
-  torque_nm: 1.0
+  # above the Coulomb friction of Table II (J4: 6.1 N.m), so each joint really moves
+  torque_nm: 10.0
   seconds: 0.2
   step_s: 0.001
+  # inside the range of motion: at q = 0 the elbow rests on its lower stop
+  start: {"q0[1]": 0.3, "q0[2]": 0.3, "q0[3]": 0.8}

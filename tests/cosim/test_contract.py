@@ -34,6 +34,15 @@ def test_our_wrist_plant_fits_its_contract():
     assert sum("positive, as the contract says" in x for x in rep.ok) == 2
 
 
+def test_our_arm_plant_fits_its_contract():
+    """The built-in SEA arm (plant/sea_arm, packed by fmus/python_plant.py) fits `arm`."""
+    from fmus import registry
+
+    rep = check_plant(registry.builtin_path("sea_arm_plant"), "arm")
+    assert rep.passed, rep.render()
+    assert sum("positive, as the contract says" in x for x in rep.ok) == 3
+
+
 # -- the contracts as data ----------------------------------------------------------------
 def test_the_arm_contract_is_paper_bs_plant():
     """The arm contract as issue 8 states it: n = 3 active joints (J1, J2, J4), the ports,
@@ -138,7 +147,9 @@ def test_check_plant_with_the_arm_contract(mass_springs, capsys):
     assert check_plant(mass_springs[1], "arm", ARM_MAP, sizes={"n": 1}).passed
     args = ["check-plant", str(mass_springs[1]), "--contract", "arm", "--size", "n=1"]
     args += [a for k, v in ARM_MAP.items() for a in ("--map", f"{k}={v}")]
-    assert not check_plant(mass_springs[1], "arm", ARM_MAP, sizes={"n": 1}).notes
+    notes = check_plant(mass_springs[1], "arm", ARM_MAP, sizes={"n": 1}).notes
+    assert notes == ["the probe's start x0[2], x0[3] is not in the FMU (map the contract's "
+                     "state parameters): those elements start at its defaults"]
     assert main(args) == 0
     assert "contract 'arm': fits" in capsys.readouterr().out
     assert main(["check-plant", str(mass_springs[3]), "--contract", "leg"]) == 2

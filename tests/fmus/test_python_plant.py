@@ -175,7 +175,8 @@ def broken_copy(tmp_path: Path, module: str, old: str, new: str) -> Path:
 
 @pytest.mark.parametrize("module, old, new, match", [
     ("fmu_table.py", 'INPUTS = (("f", "n_masses"', 'INPUTS = (("f", "n_mass"',
-     r"INPUTS\[0\] 'f': size 'n_mass' is not a STRUCTURAL parameter \(n_masses\)"),
+     r"INPUTS\[0\] 'f': size 'n_mass' is neither a STRUCTURAL parameter nor an int "
+     r"attribute of PARAMS \(n_masses\)"),
     ("fmu_table.py", '"N", "applied force"', '"mm", "applied force"',
      r"unit 'mm': 'mm' is not an SI unit"),
     ("fmu_table.py", 'STEPPER = "stepper:MassSpringStepper"', 'STEPPER = "stepper:Nope"',
