@@ -140,9 +140,9 @@ def test_two_builds_never_share_modules(build):
 
 
 def test_the_builder_knows_no_plant():
-    """No name or string in the builder's or the base class's code (docstrings, which cite
-    the wrist as an example, aside) names a plant."""
-    for module in ("python_plant.py", "plant_slave.py"):
+    """No name or string in the code of the builder, its table reader, the base class or the
+    units (docstrings, which cite the wrist as an example, aside) names a plant."""
+    for module in ("python_plant.py", "plant_table.py", "plant_slave.py", "fmi_units.py"):
         tree = ast.parse((Path(python_plant.__file__).parent / module).read_text())
         docs = {id(n.body[0].value) for n in ast.walk(tree)
                 if isinstance(n, ast.Module | ast.ClassDef | ast.FunctionDef) and n.body
