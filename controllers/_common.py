@@ -33,7 +33,7 @@ def load_model(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | No
                where: str) -> RigidBodyModel:
     """Instantiate the known model.
 
-    ``spec`` is a class path (``plant.wrist_model.WristModel`` or ``module:Class``, the syntax
+    ``spec`` is a class path (``plant.wrist.reduced.WristModel`` or ``module:Class``, the syntax
     of a scenario's ``block:``, :mod:`cosim.classpath`), a class, or an already built model
     object (then ``params`` must be empty). The result must implement
     :class:`plant.model.RigidBodyModel`.
@@ -70,7 +70,7 @@ def load_model(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | No
 def model_sizes(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | None,
                 where: str) -> tuple[int, int, int]:
     """``(n_q, n_u, n_p)`` of the known model without building it when its class declares
-    them as class attributes (as plant.wrist_model.WristModel does); otherwise the model is
+    them as class attributes (as plant.wrist.reduced.WristModel does); otherwise the model is
     built once with ``params`` to read them."""
     owner = spec                                   # an instance, or its class
     if isinstance(spec, str):
