@@ -20,7 +20,9 @@
       f_i(q, qd) = a tanh(qd / v_s) + b qd + c qd |qd|                  Eq. (14), Table II
                  + k_s (q - hi) + d_s,stop qd   if q > hi   (and likewise below lo)
 
-  The connector acts against f, so friction opposes motion under the odd reading of Table II.
+  The connector acts against f, so friction opposes motion under the odd reading of Table II;
+  where the fit would push along the motion (J2 above 1.85 rad/s, outside the 1.5 rad/s it
+  was fitted on, PAPER_B.md Sec. 2) the plant's friction is zero instead.
 * J0 (when unlocked): the same connector with f = k0 q0 - f0 + d0 qd0 + its stops, the
   preload f0 chosen so that the spring holds the girdle against gravity at the rest pose.
 """
@@ -53,6 +55,8 @@ class ExudynArm:
     sea: int
     n_q: int
     n: int
+    #: the friction-and-stop connector of each active joint (None where it has no law)
+    joint_forces: list[int | None]
 
 
 def import_exudyn() -> Any:
@@ -86,10 +90,11 @@ def build_exudyn(model: SeaArmModel, q0: np.ndarray, qd0: np.ndarray, theta0: np
     ground = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     m_ground = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
     v_s = p.friction_sign_velocity_rad_s
+    joint_forces: list[int | None] = []
     for i, j in zip(chain.active_index, p.active_joints):
         law = _joint_law(p, j, friction, stops)
-        if law is not None:
-            _coordinate_force(exu, ii, mbs, m_ground, link_node, i, law, v_s)
+        joint_forces.append(None if law is None else
+                            _coordinate_force(exu, ii, mbs, m_ground, link_node, i, law, v_s))
     if chain.j0_index is not None:
         # preload f0: the spring holds the girdle against gravity at the rest pose
         law = (0.0, 0.0, 0.0, p.j0_stiffness_nm_per_rad, model.j0_preload_nm,
@@ -98,7 +103,7 @@ def build_exudyn(model: SeaArmModel, q0: np.ndarray, qd0: np.ndarray, theta0: np
                p.stop_damping_nms_per_rad if stops else 0.0)
         _coordinate_force(exu, ii, mbs, m_ground, link_node, chain.j0_index, law, v_s)
     mbs.Assemble()
-    return ExudynArm(sc, mbs, tree, link_node, rotor_node, sea, n_q, n)
+    return ExudynArm(sc, mbs, tree, link_node, rotor_node, sea, n_q, n, joint_forces)
 
 
 def _tree(exu: Any, ii: Any, mbs: Any, node: int, chain: Chain) -> int:
@@ -161,7 +166,10 @@ def _coordinate_force(exu: Any, ii: Any, mbs: Any, m_ground: int, node: int, coo
 
     def force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):
         u, v = displacement, velocity
-        f = a * es.tanh(v / v_s) + b * v + c * v * es.abs(v) + k * u - f0 + d * v
+        friction = a * es.tanh(v / v_s) + b * v + c * v * es.abs(v)
+        # never along the motion: Table II's J2 fit turns negative above 1.85 rad/s
+        friction = es.IfThenElse(friction * v < 0.0, es.Real(0.0), friction)
+        f = friction + k * u - f0 + d * v
         zero = es.Real(0.0)
         upper = es.IfThenElse(u > hi, k_s * (u - hi) + d_s * v, zero)
         lower = es.IfThenElse(u < lo, k_s * (u - lo) + d_s * v, zero)
