@@ -5,7 +5,7 @@ Two spellings, both here and nowhere else:
 
 * ``package.module.Class`` — a dotted path into this project's packages
   (:data:`PROJECT_PACKAGES`), e.g. ``controllers.adaptive.AdaptiveController``,
-  ``plant.wrist_model.WristModel``;
+  ``plant.wrist.reduced.WristModel``;
 * ``module:Class`` or ``path/to/file.py:Class`` — any module or file the scenario names
   explicitly (a lab's own code), e.g. ``mylab.blocks:Gain``. A relative file path is taken
   from ``base_dir`` (the scenario file's folder for ``block:``; the current folder
@@ -29,7 +29,7 @@ from pathlib import Path
 from .errors import ExocosimError
 
 #: packages whose classes may be named with a plain dotted path
-PROJECT_PACKAGES = ("controllers", "planners", "plant", "cosim", "fmus")
+PROJECT_PACKAGES = ("controllers", "planners", "plant", "cosim", "fmus", "experiments")
 
 _DOTTED = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)+$")
 _COLON = re.compile(r"^(?P<module>[^:]+):(?P<cls>[A-Za-z_]\w*)$")
