@@ -112,6 +112,9 @@ class BlockComponent:
             raise ValueError(f"block '{self.name}' has no input {', '.join(unknown)}")
         return list(self.input_names)
 
+    def select_outputs(self, names: list[str]) -> None:
+        """A block computes all its outputs in its step; nothing to select."""
+
     def bind_outputs(self, view: np.ndarray) -> None:
         view[:] = self.y
         self.y = view

@@ -15,7 +15,9 @@ Life of a component in a run, in this order:
    returns the order of its input buffer ``u``, which may hold more than asked (every element
    of an FMI 3 array; every input of a block, the unconnected ones holding their start
    values). Called once.
-3. ``bind_outputs(view)``: from now on the component writes its outputs into ``view`` (its
+3. ``select_outputs(names)``: the outputs that are connected or recorded, the only ones the
+   master reads (an FMU reads only these; a block computes all anyway). Then
+   ``bind_outputs(view)``: from now on the component writes its outputs into ``view`` (its
    slice of the master's signal vector, contiguous float64, in ``output_names`` order).
 4. ``bind_inputs(view)``: offered when the inputs are an identity copy of consecutive signals;
    returns True if the component reads ``view`` in place from now on (no gather), False to keep
@@ -55,6 +57,8 @@ class Component(Protocol):
     def backend(self) -> str | None: ...
 
     def connect_inputs(self, names: list[str]) -> list[str]: ...
+
+    def select_outputs(self, names: list[str]) -> None: ...
 
     def bind_outputs(self, view: np.ndarray) -> None: ...
 

@@ -196,6 +196,13 @@ class FMUInstance:
         self._in.bind(self.u)
         return order
 
+    def select_outputs(self, names: list[str]) -> None:
+        """Read only ``names`` of :attr:`output_names` from now on (the others keep their
+        last values in ``y``): the master reads what is connected or recorded."""
+        pos = {n: i for i, n in enumerate(self.output_names)}
+        self._out = TypedIO(self, list(names), "get", [pos[n] for n in names])
+        self._out.bind(self.y)
+
     def bind_outputs(self, view: np.ndarray) -> None:
         """Make the FMU write its outputs straight into ``view`` (a slice of the master's
         signal vector, C-contiguous float64)."""

@@ -139,8 +139,11 @@ class Master:
         self.S[n:] = consts
         self.S_prev = self.S.copy()
         self.n_signals = n
+        used = {(c.src, c.src_var) for c in plan.connections} | {
+            (c, v) for c, v, _ in plan.record}
         for name in plan.order:
             comp = self.components[name]
+            comp.select_outputs([o for o in comp.output_names if (name, o) in used])
             a = slots[(name, comp.output_names[0])] if comp.output_names else 0
             comp.bind_outputs(self.S[a:a + len(comp.output_names)])
         self.gathers = gathers
