@@ -1,7 +1,8 @@
 """``exocosim`` command line: run, validate, inspect, build-fmus. Thin: handlers call library
 functions and turn exceptions into messages and exit codes.
 
-Exit codes: 0 success; 1 the run stopped early (FMU or block error; results kept); 2 bad
+Exit codes: 0 success (also when an FMU asked to stop: the run is complete up to there); 1 the
+run stopped early (FMU or block error; results kept); 2 bad
 input (scenario, FMU file, arguments); 130 interrupted by Ctrl-C (results kept).
 """
 

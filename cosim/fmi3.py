@@ -13,7 +13,13 @@ from collections.abc import Callable
 from typing import Any
 
 from .errors import FMUError, ScenarioError, Terminated
-from .fmi_common import TypeCall
+from .fmi_common import (  # noqa: F401 - the ME calls spelled alike are part of the table
+    TypeCall,
+    discrete_update,
+    me_completed_step,
+    me_enter_continuous,
+    me_enter_event_mode,
+)
 
 VERSION = "3.0"
 FLOAT64 = "Float64"
@@ -144,20 +150,6 @@ def me_derivatives(fmu: Any) -> Callable[[Any, int], Any]:
     return fmu.getContinuousStateDerivatives
 
 
-def me_enter_event_mode(fmu: Any) -> None:
-    fmu.enterEventMode()
-
-
 def me_update_discrete(fmu: Any) -> tuple[bool, bool, bool, float]:
     """One fmi3UpdateDiscreteStates: (again, terminate, next time event defined, its time)."""
-    again, terminate, _, _, defined, t_next = fmu.updateDiscreteStates()
-    return bool(again), bool(terminate), bool(defined), float(t_next)
-
-
-def me_enter_continuous(fmu: Any) -> None:
-    fmu.enterContinuousTimeMode()
-
-
-def me_completed_step(fmu: Any) -> tuple[bool, bool]:
-    enter, terminate = fmu.completedIntegratorStep()
-    return bool(enter), bool(terminate)
+    return discrete_update(fmu.updateDiscreteStates())

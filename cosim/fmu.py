@@ -363,7 +363,9 @@ class FMUComponent(FMUInstance):
         cache: list = [None, None]
         tc = cdouble()  # reused: setting .value is cheaper than a new c_double per step
         flags = self.step_flag_values
-        term, early = (flags[1], flags[2]) if flags is not None else (None, None)
+        # FMI 3's DoStep reports terminateSimulation and earlyReturn in flags; FMI 2 has none
+        # (two False stand-ins: one path for both versions)
+        term, early = (flags[1], flags[2]) if flags is not None else (ctypes.c_bool(),) * 2
         comp = self
 
         def finish(s: int, t: float, dt: float) -> None:
@@ -383,25 +385,6 @@ class FMUComponent(FMUInstance):
                 cache[0], cache[1] = dt, cdouble(dt)
             tc.value = t
             s = do_step(c, tc, cache[1], flag, *refs)
-            if s > 1:
-                finish(s, t, dt)
-            if out_args is not None:
-                s = out_fn(*out_args)
-                if s > 1:
-                    check(s, get_name, t + dt)
-
-        if term is None:
-            return step
-
-        def step3(t: float, dt: float) -> None:  # FMI 3: the flags of DoStep are read too
-            if in_args is not None:
-                s = in_fn(*in_args)
-                if s > 1:
-                    check(s, set_name, t)
-            if dt != cache[0]:
-                cache[0], cache[1] = dt, cdouble(dt)
-            tc.value = t
-            s = do_step(c, tc, cache[1], flag, *refs)
             if s > 1 or term.value or early.value:
                 finish(s, t, dt)
             if out_args is not None:
@@ -409,7 +392,7 @@ class FMUComponent(FMUInstance):
                 if s > 1:
                     check(s, get_name, t + dt)
 
-        return step3
+        return step
 
     def step(self, t: float, dt: float) -> None:
         """Set the connected inputs from ``u``, advance from ``t`` by ``dt``, read ``y``.

@@ -71,6 +71,9 @@ int core_set_binary(Inst *in, const unsigned *vr, size_t nvr, const size_t *size
 int core_get_binary(Inst *in, const unsigned *vr, size_t nvr, size_t *sizes,
                     const unsigned char **values, size_t nvalues);
 void core_logf(Inst *in, int status, const char *fmt, ...);
+/* ME arrays: op 'x' get states, 'X' set states, 'd' derivatives, 'z' event indicators,
+ * 'n' nominals; returns 0, or 3 when n is not the model's count */
+int core_me_array(Inst *in, char op, double *values, size_t n);
 /* event mode of ME and the internal events of CS: returns 0 */
 void core_event_update(Inst *in);
 /* CS: integrate from in->time to t_end; returns 0 OK, 1 terminated (last_successful set) */

@@ -208,6 +208,22 @@ int core_get_binary(Inst *in, const unsigned *vr, size_t nvr, size_t *sizes,
     return 0;
 }
 
+int core_me_array(Inst *in, char op, double *values, size_t n) {
+    if (n != (op == 'z' ? model_nz(in) : model_nx(in))) {
+        core_logf(in, 3, "%zu values for %zu %s", n, op == 'z' ? model_nz(in) : model_nx(in),
+                  op == 'z' ? "event indicators" : "continuous states");
+        return 3;
+    }
+    switch (op) {
+    case 'x': model_get_x(in, values); break;
+    case 'X': model_set_x(in, values); break;
+    case 'd': model_dx(in, values); break;
+    case 'z': model_z(in, values); break;
+    default: for (size_t i = 0; i < n; i++) values[i] = 1.0;
+    }
+    return 0;
+}
+
 static double tol(double t) { return 1e-12 * fmax(1.0, fabs(t)); }
 
 void core_event_update(Inst *in) {

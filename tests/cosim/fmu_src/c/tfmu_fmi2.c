@@ -163,36 +163,27 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { CHECK(); IN->time = t; ret
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     CHECK();
-    if (nx != model_nx(IN)) return fmi2Error;
-    model_set_x(IN, x);
-    return fmi2OK;
+    return (fmi2Status)core_me_array(IN, 'X', (double *)x, nx);
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     CHECK();
-    if (nx != model_nx(IN)) return fmi2Error;
-    model_get_x(IN, x);
-    return fmi2OK;
+    return (fmi2Status)core_me_array(IN, 'x', x, nx);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
     CHECK();
-    if (nx != model_nx(IN)) return fmi2Error;
-    model_dx(IN, dx);
-    return fmi2OK;
+    return (fmi2Status)core_me_array(IN, 'd', dx, nx);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
     CHECK();
-    if (nz != model_nz(IN)) return fmi2Error;
-    model_z(IN, z);
-    return fmi2OK;
+    return (fmi2Status)core_me_array(IN, 'z', z, nz);
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     CHECK();
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
-    return fmi2OK;
+    return (fmi2Status)core_me_array(IN, 'n', x, nx);
 }
 
 /* -- co-simulation ------------------------------------------------------------------------- */

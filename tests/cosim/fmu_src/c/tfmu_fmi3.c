@@ -303,36 +303,27 @@ fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { CHECK(); IN->time = t; r
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t nx) {
     CHECK();
-    if (nx != model_nx(IN)) return fmi3Error;
-    model_set_x(IN, x);
-    return fmi3OK;
+    return (fmi3Status)core_me_array(IN, 'X', (double *)x, nx);
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
     CHECK();
-    if (nx != model_nx(IN)) return fmi3Error;
-    model_get_x(IN, x);
-    return fmi3OK;
+    return (fmi3Status)core_me_array(IN, 'x', x, nx);
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t nx) {
     CHECK();
-    if (nx != model_nx(IN)) return fmi3Error;
-    model_dx(IN, dx);
-    return fmi3OK;
+    return (fmi3Status)core_me_array(IN, 'd', dx, nx);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {
     CHECK();
-    if (nz != model_nz(IN)) return fmi3Error;
-    model_z(IN, z);
-    return fmi3OK;
+    return (fmi3Status)core_me_array(IN, 'z', z, nz);
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
     CHECK();
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
-    return fmi3OK;
+    return (fmi3Status)core_me_array(IN, 'n', x, nx);
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *nz) {
