@@ -132,7 +132,7 @@ def check(demo: Demonstration, where: str = "") -> None:
         bad = np.argwhere(~np.isfinite(a))
         if bad.size:
             r, c = bad[0]
-            raise DemonstrationError(f"{at}: non-finite value {a[r, c]!r} in column "
+            raise DemonstrationError(f"{at}: non-finite value {float(a[r, c])!r} in column "
                                      f"'{_col(name, c, n)}' "
                                      f"at row {r + 1}")
 
@@ -143,13 +143,13 @@ def _check_time(t: np.ndarray, at: str) -> None:
                                  f"shape {t.shape}")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise DemonstrationError(f"{at}: non-finite value {t[bad[0]]!r} in column 't' at row "
-                                 f"{bad[0] + 1}")
+        raise DemonstrationError(f"{at}: non-finite value {float(t[bad[0]])!r} in column 't' "
+                                 f"at row {bad[0] + 1}")
     dt = np.diff(t)
     if (dt <= 0).any():
         r = int(np.argmax(dt <= 0))
         raise DemonstrationError(f"{at}: t must increase strictly; row {r + 2} has t = "
-                                 f"{t[r + 1]!r} after t = {t[r]!r} at row {r + 1}")
+                                 f"{float(t[r + 1])!r} after t = {float(t[r])!r} at row {r + 1}")
 
 
 def _col(base: str, i: int, n: int) -> str:
@@ -210,12 +210,12 @@ def _columns(df: pd.DataFrame, path: Path) -> dict[str, list[str]]:
             found[m.group(1)][int(m.group(2) or 1)] = str(c)
         elif c not in ("t", "demo"):
             unknown.append(str(c))
-    if unknown:
-        raise DemonstrationError(f"'{path}': unknown column(s) {', '.join(map(repr, unknown))}; "
-                                 "expected demo, t, q[i], qd[i], tau_o[i]")
     if "t" not in df.columns:
         raise DemonstrationError(f"'{path}': column 't' (time in s) missing; found "
                                  f"{', '.join(map(str, df.columns))}")
+    if unknown:
+        raise DemonstrationError(f"'{path}': unknown column(s) {', '.join(map(repr, unknown))}; "
+                                 "expected demo, t, q[i], qd[i], tau_o[i]")
     n = len(found["q"])
     if n == 0:
         raise DemonstrationError(f"'{path}': no joint angle columns q[1]..q[n]; found "

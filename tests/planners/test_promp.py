@@ -126,6 +126,9 @@ def test_em_result_is_a_local_maximum_of_the_log_posterior(healthy):
             pm.Sigma = Sigma @ (np.eye(mu.size) + sign * 1e-2 * (E + E.T) / 2)
             pm.Sigma = (pm.Sigma + pm.Sigma.T) / 2
             assert pm.log_posterior() < best
+        for scale in (1.01, 0.99):
+            pm.Sigma = Sigma * scale
+            assert pm.log_posterior() < best
         pm.Sigma = Sigma
         for sign in (1.02, 0.98):
             pm.sigma_y2 = sy * sign
