@@ -397,17 +397,20 @@ def min_jerk_reach(t: np.ndarray, duration_s: float, peaks: np.ndarray
 def healthy_demonstrations(n_subjects: int = 3, repetitions: int = 10, seed: int = 0,
                            task: ReachTask | None = None) -> list[Demonstration]:
     """Seeded synthetic demonstrations of healthy subjects (see the module docstring), named
-    ``s<subject>_r<repetition>`` and ordered subject by subject."""
+    ``s<subject>_r<repetition>`` and ordered subject by subject. Subject s draws from the
+    stream ``default_rng([seed, s])``, so the first r repetitions of a subject are the same
+    whatever ``repetitions`` and ``n_subjects`` are."""
     task = task or ReachTask()
     if n_subjects < 1 or repetitions < 1:
         raise DemonstrationError(f"healthy_demonstrations: n_subjects and repetitions must be "
                                  f">= 1, found {n_subjects}, {repetitions}")
-    rng = np.random.default_rng(seed)
     deg = math.pi / 180.0
     peaks = np.asarray(task.peaks_deg) * deg
     n = peaks.size
     demos = []
     for s in range(n_subjects):
+        # one stream per subject: more repetitions or subjects never change the earlier ones
+        rng = np.random.default_rng([seed, s])
         amp = rng.normal(1.0, task.amplitude_sd, n)
         offset = rng.normal(0.0, task.offset_sd_deg * deg, n)
         T = max(float(rng.normal(task.duration_s, task.duration_sd_s)), 0.25 * task.duration_s)

@@ -147,6 +147,9 @@ def test_healthy_demonstrations_are_seeded():
     c = healthy_demonstrations(2, 3, seed=10)
     assert not np.array_equal(a[0].q, c[0].q)
     assert [d.name for d in a] == ["s1_r1", "s1_r2", "s1_r3", "s2_r1", "s2_r2", "s2_r3"]
+    more = healthy_demonstrations(3, 5, seed=9)               # extends, never reshuffles
+    assert_same(a[:3], more[:3])
+    assert_same(a[3:], more[5:8])
 
 
 def test_healthy_demonstrations_follow_the_stated_variability():
