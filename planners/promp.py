@@ -330,6 +330,14 @@ class ProMP:
         out["qd_std"] = np.sqrt(var_v) / duration_s
         return out
 
+    def mean(self, z: np.ndarray, duration_s: float) -> tuple[np.ndarray, np.ndarray,
+                                                               np.ndarray]:
+        """The plan of Eq. (7): mean q (rad), qd (rad/s), qdd (rad/s^2) at phases ``z`` (m,)
+        in [0, 1] for duration ``duration_s``, arrays (m, n); no checks (the planner's path)."""
+        phi, dphi, ddphi = gaussian_basis(z, self.D, self.width)
+        mu = self.mu.reshape(self.n, self.D).T
+        return phi @ mu, dphi @ mu / duration_s, ddphi @ mu / duration_s ** 2
+
     def psi(self, z: float) -> np.ndarray:
         """Psi_z^T (2n, Dn) of Eq. (3)-(4), rows interleaved (q_1, dq_1/dz, q_2, ...)."""
         phi, dphi, _ = gaussian_basis(np.array([z]), self.D, self.width)
