@@ -111,7 +111,8 @@ class MPCSettings(BlockParams):
 @dataclass
 class MPCResult:
     """One solve: ``ok``, the solver status, the first input ``u0`` (n, rad/s^2), the planned
-    inputs U (n, N), states X (2n+1, N+1, with x_0) and slacks (N), and the solve time."""
+    inputs U (n, N), states X (2n+1, N+1, with x_0) and slacks (N), the solve time, and the
+    cost of Eq. (13) at the solution (the constant y_ref^T Q_y y_ref included)."""
 
     ok: bool
     status: str
@@ -120,6 +121,7 @@ class MPCResult:
     X: np.ndarray | None = None
     eps: np.ndarray | None = None
     solve_time_s: float = 0.0
+    cost: float = float("nan")
 
 
 class SafeMPC:
@@ -219,7 +221,17 @@ class SafeMPC:
                 X, U, eps = self._fast.unpack(z, x0)
                 res = MPCResult(True, status, U[:, 0].copy(), U, X, eps)
         res.solve_time_s = time.perf_counter() - t0
+        if res.ok:
+            res.cost = self.cost(res.X, res.U, res.eps, y_ref)
         return res
+
+    def cost(self, X: np.ndarray, U: np.ndarray, eps: np.ndarray, y_ref: np.ndarray) -> float:
+        """Eq. (13) with the readings of the module docstring, for a plan X, U, eps."""
+        e = X[:, 1:].copy()
+        e[1:] -= y_ref
+        return float(np.sum(self.w_state[:, None] * e * e)
+                     + np.sum(self.w_input[:, None] * U * U)
+                     + self.settings.slack_weight * np.sum(eps))
 
     def _solve_cvxpy(self, x0, g, d_s, WY, s_safe) -> MPCResult:  # noqa: ANN001
         prob = self.problem

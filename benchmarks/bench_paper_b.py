@@ -1,0 +1,135 @@
+"""Speed of paper B's learning and planning parts (planners/promp.py, vae.py, mpc.py).
+
+* ``mpc_solve_ms_cvxpy`` / ``mpc_solve_ms_fast``: median wall time of one MPC solve (Eq. (10)-
+  (13), n = 3, N_p = 25, dt = 20 ms) through the cvxpy problem and through the fast path
+  (Clarabel with in-place data updates), on the same sequence of parameter values: the ProMP
+  reference along the task, a score s in [0, 4], a gradient ds/dq ~ N(0, 2^2); the two
+  solutions' costs (Eq. (13)) must agree to 1e-6 (relative) at the default tolerance (1e-8),
+  else the script stops. Solvers alternate per repeat.
+* ``vae_score_grad_us``: median time of one ``VAEGrader.score_grad`` call (score of Eq. (8)
+  and its gradient for Eq. (9)) with the default backend (numba when it imports), and
+  ``vae_score_grad_us_numpy`` for the numpy reference.
+* ``promp_append_ms``: one warm-started EM refit after appending a demonstration to a ProMP
+  of 42 (the individualization step of PAPER_B.md §4.8).
+
+The machine may be shared: the load average is printed. The lead adds the plant and scenario
+lines (``paper_b_fig11_realtime_factor``) as further functions called from :func:`main`.
+
+    python benchmarks/bench_paper_b.py [--solves 200] [--repeats 3] [--calls 20000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import time
+
+import numpy as np
+
+from planners.demos import healthy_demonstrations, resample, stack_phase
+from planners.mpc import SafeMPC
+from planners.promp import ProMP
+from planners.vae import VAEGrader
+
+T_S, N_P, DT_S = 6.0, 25, 0.02
+
+
+def healthy_data(seed: int = 1):
+    demos = healthy_demonstrations(3, 14, seed=seed)              # 42 demonstrations
+    q, dq = stack_phase([resample(d) for d in demos])
+    return demos, q, dq
+
+
+def mpc_cases(promp: ProMP, count: int, seed: int = 0) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    cases = []
+    for t0 in np.linspace(0.0, T_S, count):
+        z = np.clip((t0 + DT_S * np.arange(N_P + 1)) / T_S, 0, 1)
+        q, qd, _ = promp.mean(z, T_S)
+        x0 = np.concatenate([[rng.uniform(0, 4)], q[0] + rng.normal(0, 0.02, 3),
+                             np.clip(qd[0] + rng.normal(0, 0.05, 3), -1.4, 1.4)])
+        cases.append(dict(x0=x0, g=rng.normal(0, 2, 3), y_ref=np.vstack([q[1:].T, qd[1:].T])))
+    return cases
+
+
+def bench_mpc(promp: ProMP, solves: int, repeats: int) -> dict[str, float]:
+    cases = mpc_cases(promp, solves)
+    mpcs = {"cvxpy": SafeMPC(solver="cvxpy"), "fast": SafeMPC(solver="fast")}
+    for mpc in mpcs.values():                       # first solve: cvxpy canonicalizes here
+        mpc.solve(**cases[0])
+    times = {k: [] for k in mpcs}
+    worst = du = 0.0
+    for _ in range(repeats):
+        for name, mpc in mpcs.items():
+            for case in cases:
+                times[name].append(mpc.solve(**case).solve_time_s)
+    for case in cases[:: max(1, solves // 20)]:
+        a, b = mpcs["fast"].solve(**case), mpcs["cvxpy"].solve(**case)
+        if not (a.ok and b.ok):
+            raise SystemExit(f"MPC solve failed: fast {a.status}, cvxpy {b.status}")
+        worst = max(worst, abs(a.cost - b.cost) / (1.0 + abs(b.cost)))
+        du = max(du, float(np.abs(a.U - b.U).max()))
+    if worst > 1e-6:
+        raise SystemExit(f"fast path and cvxpy reach costs {worst:.3g} apart (relative)")
+    print(f"mpc: {solves} solves x {repeats} repeats; at tolerance 1e-8 the costs agree to "
+          f"{worst:.1e} (relative), U to {du:.1e} rad/s^2 (flat directions of the cost)")
+    return {f"mpc_solve_ms_{k}": 1e3 * float(np.median(v)) for k, v in times.items()}
+
+
+def bench_vae(demos, calls: int) -> dict[str, float]:
+    qs, taus = np.vstack([d.q for d in demos]), np.vstack([d.tau_o for d in demos])
+    trained = VAEGrader(backend="numpy").fit(qs, taus, steps=500)
+    out = {}
+    for backend, key in (("auto", "vae_score_grad_us"), ("numpy", "vae_score_grad_us_numpy")):
+        g = VAEGrader(backend=backend)
+        g.theta[:], g.mean[:], g.sd[:], g.kappa = (trained.theta, trained.mean, trained.sd,
+                                                   trained.kappa)
+        rows = np.random.default_rng(0).integers(0, qs.shape[0], 64)
+        q = [np.ascontiguousarray(qs[r]) for r in rows]
+        tau = [np.ascontiguousarray(taus[r]) for r in rows]
+        per = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for i in range(calls):
+                g.score_grad(q[i & 63], tau[i & 63])
+            per.append((time.perf_counter() - t0) / calls)
+        print(f"vae: backend {g.backend}, {calls} calls x 5")
+        out[key] = 1e6 * float(np.median(per))
+    return out
+
+
+def bench_promp(q: np.ndarray, dq: np.ndarray) -> dict[str, float]:
+    base = ProMP().fit(q[:7], dq[:7])
+    for j in range(35):                              # 42 demonstrations
+        base.append(q[7 + j], dq[7 + j])
+    times = []
+    for j in range(5):
+        pm = copy.deepcopy(base)
+        t0 = time.perf_counter()
+        pm.append(q[j], dq[j])
+        times.append(time.perf_counter() - t0)
+    return {"promp_append_ms": 1e3 * float(np.median(times))}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--solves", type=int, default=200)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--calls", type=int, default=20000)
+    args = ap.parse_args(argv)
+    print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())} "
+          f"on {os.cpu_count()} cores")
+    demos, q, dq = healthy_data()
+    promp = ProMP().fit(q[:7], dq[:7])
+    results: dict[str, float] = {}
+    results.update(bench_mpc(promp, args.solves, args.repeats))
+    results.update(bench_vae(demos, args.calls))
+    results.update(bench_promp(q, dq))
+    for name, value in results.items():                 # the unit is in the name
+        unit = "us" if "_us" in name else "ms"
+        print(f"BENCH {name} {value:.4g} {unit}")
+
+
+if __name__ == "__main__":
+    main()
