@@ -15,98 +15,55 @@ from numba import njit
 
 
 @njit(cache=True)
+def _layer(theta, o, rows, cols, x, tanh):  # noqa: ANN001, ANN202
+    """y = W x + b with W (rows, cols) at theta[o:], b right after it; tanh(y) if asked."""
+    y = np.empty(rows)
+    ob = o + rows * cols
+    for j in range(rows):
+        a = theta[ob + j]
+        for i in range(cols):
+            a += theta[o + j * cols + i] * x[i]
+        y[j] = math.tanh(a) if tanh else a
+    return y, ob + rows
+
+
+@njit(cache=True)
+def _back(theta, o, rows, cols, dy, act):  # noqa: ANN001, ANN202
+    """dx = W^T dy with W (rows, cols) at theta[o:], times tanh' = 1 - act^2 if act given."""
+    dx = np.zeros(cols)
+    for j in range(rows):
+        for i in range(cols):
+            dx[i] += dy[j] * theta[o + j * cols + i]
+    if act.size:
+        for i in range(cols):
+            dx[i] *= 1.0 - act[i] * act[i]
+    return dx
+
+
+@njit(cache=True)
 def score_grad(q, tau, theta, mean, sd, kappa, n, H, L, out):  # noqa: ANN001, ANN201
     m = 2 * n
-    # offsets of W1 b1 W2 b2 Wmu bmu Wlv blv D1 d1 D2 d2 D3 d3 in theta
-    oW1 = 0
-    ob1 = oW1 + H * m
-    oW2 = ob1 + H
-    ob2 = oW2 + H * H
-    oWmu = ob2 + H
-    obmu = oWmu + L * H
-    oWlv = obmu + L
-    oblv = oWlv + L * H
-    oD1 = oblv + L
-    od1 = oD1 + H * L
-    oD2 = od1 + H
-    od2 = oD2 + H * H
-    oD3 = od2 + H
-    od3 = oD3 + m * H
+    none = np.empty(0)
     x = np.empty(m)
     for i in range(n):
         x[i] = (q[i] - mean[i]) / sd[i]
         x[n + i] = (tau[i] - mean[n + i]) / sd[n + i]
-    h1 = np.empty(H)
-    for j in range(H):
-        a = theta[ob1 + j]
-        for i in range(m):
-            a += theta[oW1 + j * m + i] * x[i]
-        h1[j] = math.tanh(a)
-    h2 = np.empty(H)
-    for j in range(H):
-        a = theta[ob2 + j]
-        for i in range(H):
-            a += theta[oW2 + j * H + i] * h1[i]
-        h2[j] = math.tanh(a)
-    mu = np.empty(L)
-    for j in range(L):
-        a = theta[obmu + j]
-        for i in range(H):
-            a += theta[oWmu + j * H + i] * h2[i]
-        mu[j] = a
-    g1 = np.empty(H)
-    for j in range(H):
-        a = theta[od1 + j]
-        for i in range(L):
-            a += theta[oD1 + j * L + i] * mu[i]
-        g1[j] = math.tanh(a)
-    g2 = np.empty(H)
-    for j in range(H):
-        a = theta[od2 + j]
-        for i in range(H):
-            a += theta[oD2 + j * H + i] * g1[i]
-        g2[j] = math.tanh(a)
-    r = np.empty(m)
-    e = 0.0
-    for j in range(m):
-        a = theta[od3 + j]
-        for i in range(H):
-            a += theta[oD3 + j * H + i] * g2[i]
-        r[j] = a - x[j]
-        e += r[j] * r[j]
-    # backpropagate r = x_hat - x through the decoder and the encoder's mean path
-    dc2 = np.zeros(H)
-    for j in range(m):
-        for i in range(H):
-            dc2[i] += r[j] * theta[oD3 + j * H + i]
-    for i in range(H):
-        dc2[i] *= 1.0 - g2[i] * g2[i]
-    dc1 = np.zeros(H)
-    for j in range(H):
-        for i in range(H):
-            dc1[i] += dc2[j] * theta[oD2 + j * H + i]
-    for i in range(H):
-        dc1[i] *= 1.0 - g1[i] * g1[i]
-    dmu = np.zeros(L)
-    for j in range(H):
-        for i in range(L):
-            dmu[i] += dc1[j] * theta[oD1 + j * L + i]
-    da2 = np.zeros(H)
-    for j in range(L):
-        for i in range(H):
-            da2[i] += dmu[j] * theta[oWmu + j * H + i]
-    for i in range(H):
-        da2[i] *= 1.0 - h2[i] * h2[i]
-    da1 = np.zeros(H)
-    for j in range(H):
-        for i in range(H):
-            da1[i] += da2[j] * theta[oW2 + j * H + i]
-    for i in range(H):
-        da1[i] *= 1.0 - h1[i] * h1[i]
-    out[0] = kappa * 0.5 * e
+    oW1 = 0                                              # W1 b1 W2 b2 Wmu bmu Wlv blv D1 ...
+    h1, oW2 = _layer(theta, oW1, H, m, x, True)
+    h2, oWmu = _layer(theta, oW2, H, H, h1, True)
+    mu, oWlv = _layer(theta, oWmu, L, H, h2, False)
+    oD1 = oWlv + L * H + L                               # the log-variance head is not used
+    g1, oD2 = _layer(theta, oD1, H, L, mu, True)
+    g2, oD3 = _layer(theta, oD2, H, H, g1, True)
+    xh, _ = _layer(theta, oD3, m, H, g2, False)
+    r = xh - x
+    dc2 = _back(theta, oD3, m, H, r, g2)                 # backpropagate r = x_hat - x
+    dc1 = _back(theta, oD2, H, H, dc2, g1)
+    dmu = _back(theta, oD1, H, L, dc1, none)
+    da2 = _back(theta, oWmu, L, H, dmu, h2)
+    da1 = _back(theta, oW2, H, H, da2, h1)
+    dx = _back(theta, oW1, H, m, da1, none)
+    out[0] = kappa * 0.5 * np.dot(r, r)
     for i in range(m):
-        a = -r[i]
-        for j in range(H):
-            a += da1[j] * theta[oW1 + j * m + i]
-        out[1 + i] = kappa * a / sd[i]
+        out[1 + i] = kappa * (dx[i] - r[i]) / sd[i]
     return out
