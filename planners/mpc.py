@@ -153,6 +153,11 @@ class SafeMPC:
                                     st.slack_weight, self.q_min, self.q_max, self.v_max,
                                     self.a_max, st.clarabel_settings())
 
+    def __reduce__(self):
+        """Copies and pickles rebuild the problem from the settings (solver objects and cvxpy
+        problems are not copied; they hold no state between solves)."""
+        return (_rebuild_mpc, (self.settings.model_dump(),))
+
     # -- the cvxpy problem (DPP, built once) ---------------------------------------------------
     @property
     def problem(self) -> cp.Problem:
@@ -247,6 +252,10 @@ class SafeMPC:
         X, U, eps = (v.value.copy() for v in self._vars)
         return MPCResult(True, OK_STATUSES[prob.status == cp.OPTIMAL_INACCURATE], U[:, 0].copy(),
                          U, X, eps)
+
+
+def _rebuild_mpc(settings: dict) -> SafeMPC:
+    return SafeMPC(MPCSettings(**settings))
 
 
 class SafeMPCPlannerParams(MPCSettings):

@@ -114,6 +114,19 @@ class VAEGrader:
         self.backend = "numpy" if self._nb is None else "numba"
         self._out = np.zeros(1 + self.n_in)
 
+    # copy and pickle: ``w`` holds views into ``theta`` and ``_nb`` is a module, so both are
+    # rebuilt rather than copied
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        del state["w"], state["_nb"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.w = _views(self.theta, self.shapes)
+        self._nb = None if self.backend == "numpy" else kernels.resolve_backend(
+            "numba", _KERNELS, "VAEGrader", prepare=_warm_up)
+
     # -- the network ---------------------------------------------------------------------------
     def encode(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         w = self.w

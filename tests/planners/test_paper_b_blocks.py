@@ -12,7 +12,9 @@ import exocosim
 from cosim.block import Block, BlockParams
 from cosim.errors import ScenarioError
 from planners.demos import healthy_demonstrations, resample, stack_phase
+from planners.mpc import SafeMPCPlanner as SafeMPCPlannerBlock
 from planners.promp import ProMP
+from planners.vae import SafetyGrader as SafetyGraderBlock
 from planners.vae import VAEGrader
 
 H = 0.004
@@ -199,3 +201,35 @@ def test_bad_parameters_are_located(files, tmp_path):
     bad = scenario(files, {"horizn": 10})
     with pytest.raises(ScenarioError, match="no parameter 'horizn'"):
         exocosim.simulate(bad)
+
+
+def test_blocks_copy_and_pickle_with_their_state(files):
+    import copy
+    import pickle
+
+    grader = SafetyGraderBlock({"weights_file": files["vae"]})
+    planner = SafeMPCPlannerBlock({"promp_file": files["promp"], "start_s": 0.0})
+    for blk in (grader, planner):
+        blk.reset()
+    grader.q.v[:], grader.tau_o.v[:] = HEALTHY_Q, MILD_TAU
+    grader.step(0.0)
+    planner.s.v[:], planner.ds_dq.v[:] = grader.s.v, grader.ds_dq.v
+    for k in range(7):
+        planner.step(k * H)
+    k = 7
+    for make in (copy.deepcopy, lambda b: pickle.loads(pickle.dumps(b))):
+        twin = make(planner)
+        for _ in range(23):                         # across solves (every 5 steps)
+            outs = []
+            for blk in (planner, twin):
+                blk.step(k * H)
+                outs.append(blk.q_d.v.copy())
+            np.testing.assert_array_equal(*outs)
+            k += 1
+        assert twin.mpc is not planner.mpc and twin.x_q is not planner.x_q
+    g2 = pickle.loads(pickle.dumps(grader))
+    g2.step(0.0)
+    np.testing.assert_array_equal(g2.ds_dq.v, grader.ds_dq.v)
+    assert g2.grader.backend == grader.grader.backend
+    g2.grader.theta[0] += 1.0                          # the views follow the copied vector
+    assert g2.grader.w["W1"][0, 0] == g2.grader.theta[0]
