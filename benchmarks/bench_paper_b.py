@@ -1,11 +1,12 @@
 """Speed of paper B's learning and planning parts (planners/promp.py, vae.py, mpc.py).
 
-* ``mpc_solve_ms_cvxpy`` / ``mpc_solve_ms_fast``: median wall time of one MPC solve (Eq. (10)-
-  (13), n = 3, N_p = 25, dt = 20 ms) through the cvxpy problem and through the fast path
-  (Clarabel with in-place data updates), on the same sequence of parameter values: the ProMP
+* ``mpc_solve_ms_cvxpy`` / ``mpc_solve_ms_clarabel`` / ``mpc_solve_ms_fast``: median wall time
+  of one MPC solve (Eq. (10)-(13), n = 3, N_p = 25, dt = 20 ms) through the cvxpy problem,
+  through Clarabel on the same data with in-place updates, and through the fast path (the
+  Riccati interior-point kernel, numba), on the same sequence of parameter values: the ProMP
   reference along the task, a score s in [0, 4], a gradient ds/dq ~ N(0, 2^2); the two
-  solutions' costs (Eq. (13)) must agree to 1e-6 (relative) at the default tolerance (1e-8),
-  else the script stops. Solvers alternate per repeat.
+  solutions' costs (Eq. (13)) must agree with cvxpy's to 1e-6 (relative) at the default
+  tolerance (1e-8), else the script stops. Solvers alternate per repeat.
 * ``vae_score_grad_us``: median time of one ``VAEGrader.score_grad`` call (score of Eq. (8)
   and its gradient for Eq. (9)) with the default backend (numba when it imports), and
   ``vae_score_grad_us_numpy`` for the numpy reference.
@@ -55,7 +56,7 @@ def mpc_cases(promp: ProMP, count: int, seed: int = 0) -> list[dict]:
 
 def bench_mpc(promp: ProMP, solves: int, repeats: int) -> dict[str, float]:
     cases = mpc_cases(promp, solves)
-    mpcs = {"cvxpy": SafeMPC(solver="cvxpy"), "fast": SafeMPC(solver="fast")}
+    mpcs = {name: SafeMPC(solver=name) for name in ("cvxpy", "clarabel", "fast")}
     for mpc in mpcs.values():                       # first solve: cvxpy canonicalizes here
         mpc.solve(**cases[0])
     times = {k: [] for k in mpcs}
@@ -65,11 +66,13 @@ def bench_mpc(promp: ProMP, solves: int, repeats: int) -> dict[str, float]:
             for case in cases:
                 times[name].append(mpc.solve(**case).solve_time_s)
     for case in cases[:: max(1, solves // 20)]:
-        a, b = mpcs["fast"].solve(**case), mpcs["cvxpy"].solve(**case)
-        if not (a.ok and b.ok):
-            raise SystemExit(f"MPC solve failed: fast {a.status}, cvxpy {b.status}")
-        worst = max(worst, abs(a.cost - b.cost) / (1.0 + abs(b.cost)))
-        du = max(du, float(np.abs(a.U - b.U).max()))
+        b = mpcs["cvxpy"].solve(**case)
+        for name in ("fast", "clarabel"):
+            a = mpcs[name].solve(**case)
+            if not (a.ok and b.ok):
+                raise SystemExit(f"MPC solve failed: {name} {a.status}, cvxpy {b.status}")
+            worst = max(worst, abs(a.cost - b.cost) / (1.0 + abs(b.cost)))
+            du = max(du, float(np.abs(a.U - b.U).max()))
     if worst > 1e-6:
         raise SystemExit(f"fast path and cvxpy reach costs {worst:.3g} apart (relative)")
     print(f"mpc: {solves} solves x {repeats} repeats; at tolerance 1e-8 the costs agree to "

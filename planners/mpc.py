@@ -18,11 +18,18 @@ State ``x = [s, q_d, v_d]`` (2n + 1), input ``u_a`` = acceleration of q_d (n), E
   ``|u_i| <= a_max``, ``s_i <= s_safe + eps_i``, ``eps_i >= 0``; ``x_0`` = [measured s, the
   planner's own q_d, v_d], so the plan never jumps.
 
-Two solvers of the same QP: ``"cvxpy"`` (Parameters x0, g, d_s, WY, s_safe built once; DPP;
-Clarabel) is the oracle; ``"fast"`` (:mod:`planners._mpc_qp`) hands Clarabel the sparse data
-directly and overwrites only what changes. Tests hold them together to 1e-6;
-``benchmarks/bench_paper_b.py`` prints both solve times. A solve that fails (infeasible,
-iteration limit, non-finite input) returns ``ok = False`` with the status; it never raises.
+Three solvers of the same QP (``solver``):
+
+* ``"cvxpy"``: Parameters x0, g, d_s, WY, s_safe built once (DPP), Clarabel; the oracle.
+* ``"clarabel"``: :mod:`planners._mpc_qp` hands Clarabel the sparse data directly and overwrites
+  only what changes per solve (no canonicalization).
+* ``"fast"`` (default): the same data solved by a structured interior-point method with a
+  Riccati recursion, compiled by numba (:mod:`planners._mpc_ipm`); "clarabel" when numba does
+  not import (logged once).
+
+Tests hold all three together to 1e-6 in U at tight tolerances; ``benchmarks/bench_paper_b.py``
+prints the solve times. A solve that fails (infeasible, iteration limit, non-finite input)
+returns ``ok = False`` with the status; it never raises.
 
 Defaults (A, PAPER_B.md §4.4): dt 20 ms, N_p 25, Q = diag(10, 1e3 I, 10 I), R = 1e-2 I,
 rho = 1e3, a_max = 5 rad/s^2. Changed with a reason: ``v_max`` = 1.5 rad/s instead of 1 (the
@@ -43,15 +50,17 @@ import cvxpy as cp
 import numpy as np
 from pydantic import Field, model_validator
 
+from cosim import kernels
 from cosim.block import Block, BlockParams
 from cosim.errors import ExocosimError
-from planners._mpc_qp import OK_STATUSES, ClarabelQP
+from planners._mpc_qp import OK_STATUSES, ClarabelQP, QPData, RiccatiQP
 from planners.promp import ProMP
 
 __all__ = ["MPCError", "MPCResult", "MPCSettings", "SafeMPC", "SafeMPCPlanner"]
 
 log = logging.getLogger(__name__)
 _DEG = math.pi / 180.0
+_IPM_KERNELS = "planners._mpc_ipm"
 Scalars = float | list[float]
 
 
@@ -77,7 +86,9 @@ class MPCSettings(BlockParams):
     v_max_rad_s: Scalars = Field(1.5, description="|q_d'| bound (scalar or per joint)")
     a_max_rad_s2: Scalars = Field(5.0, description="|u_a| = |q_d''| bound")
     s_safe: float = Field(3.0, description="score bound of the safe region (soft)")
-    solver: Literal["fast", "cvxpy"] = Field("fast", description="fast: Clarabel directly")
+    solver: Literal["fast", "clarabel", "cvxpy"] = Field(
+        "fast", description="fast: the Riccati interior-point kernel (numba; Clarabel when "
+        "numba is missing); clarabel: Clarabel on the same data; cvxpy: the oracle")
     tol: float = Field(1e-8, gt=0, description="Clarabel's gap and feasibility tolerances")
 
     @model_validator(mode="after")
@@ -125,7 +136,7 @@ class MPCResult:
 
 
 class SafeMPC:
-    """The MPC of Eq. (10)-(13) for the settings' ``solver`` ("fast" or "cvxpy").
+    """The MPC of Eq. (10)-(13) for the settings' ``solver`` ("fast", "clarabel" or "cvxpy").
 
     ``solve(x0, g, y_ref, d_s=0, s_safe=None)``: x0 = [s, q_d, v_d] (2n+1), g = ds/dq (n),
     y_ref = [q_ref; v_ref] at steps 1..N (2n, N). The cvxpy problem (:attr:`problem`) is built
@@ -137,7 +148,6 @@ class SafeMPC:
                                             if k in MPCSettings.model_fields}
         self.settings = st = MPCSettings(**{**base, **overrides})
         self.n, self.N, self.dt = st.n, st.horizon, st.dt_mpc_s
-        n = self.n
         self.w_state = np.concatenate([[st.q_s_weight], st.per_joint("q_pos_weight"),
                                        st.per_joint("q_vel_weight")])
         self.w_input = st.per_joint("r_weight")
@@ -145,13 +155,27 @@ class SafeMPC:
         self.v_max, self.a_max = st.per_joint("v_max_rad_s"), st.per_joint("a_max_rad_s2")
         self._wy = self.w_state[1:, None]                     # Q_y (diagonal) for WY = Q_y Y
         self._problem: cp.Problem | None = None
-        self._fast: ClarabelQP | None = None
+        self._qp: dict[str, ClarabelQP | RiccatiQP] = {}
         if st.solver == "cvxpy":
             self._build_cvxpy()
         else:
-            self._fast = ClarabelQP(n, self.N, self.dt, self.w_state, self.w_input,
-                                    st.slack_weight, self.q_min, self.q_max, self.v_max,
-                                    self.a_max, st.clarabel_settings())
+            self._qp_solver(st.solver)
+
+    def _qp_solver(self, name: str) -> ClarabelQP | RiccatiQP:
+        """The solver of the QPData for "fast" or "clarabel", built on first use."""
+        if name not in self._qp:
+            st = self.settings
+            data = QPData(self.n, self.N, self.dt, self.w_state, self.w_input,
+                          st.slack_weight, self.q_min, self.q_max, self.v_max, self.a_max)
+            kernel = None
+            if name == "fast":
+                kernel = kernels.resolve_backend("auto", _IPM_KERNELS, "SafeMPC",
+                                                 reference="clarabel")
+            if kernel is None:
+                self._qp[name] = ClarabelQP(data, st.clarabel_settings())
+            else:
+                self._qp[name] = RiccatiQP(data, kernel, st.tol)
+        return self._qp[name]
 
     def __reduce__(self):
         """Copies and pickles rebuild the problem from the settings (solver objects and cvxpy
@@ -211,19 +235,16 @@ class SafeMPC:
             return MPCResult(False, f"non-finite input: {', '.join(bad)}", zero)
         WY = self._wy * y_ref
         t0 = time.perf_counter()
-        if (solver or self.settings.solver) == "cvxpy":
+        name = solver or self.settings.solver
+        if name == "cvxpy":
             res = self._solve_cvxpy(x0, g, float(d_s), WY, s_safe)
         else:
-            if self._fast is None:
-                self._fast = ClarabelQP(n, N, self.dt, self.w_state, self.w_input,
-                                        self.settings.slack_weight, self.q_min, self.q_max,
-                                        self.v_max, self.a_max,
-                                        self.settings.clarabel_settings())
-            status, z = self._fast.solve(x0, g, float(d_s), WY, s_safe)
+            qp = self._qp_solver(name)
+            status, z = qp.solve(x0, g, float(d_s), WY, s_safe)
             if z is None:
                 res = MPCResult(False, status, zero)
             else:
-                X, U, eps = self._fast.unpack(z, x0)
+                X, U, eps = qp.data.unpack(z, x0)
                 res = MPCResult(True, status, U[:, 0].copy(), U, X, eps)
         res.solve_time_s = time.perf_counter() - t0
         if res.ok:

@@ -1,12 +1,17 @@
-"""Paper B's MPC, Eq. (9)-(13) (PAPER_B.md §1, §4.4; finding F13): DPP, the fast path against
-the cvxpy problem, the unconstrained solution against a condensed least-squares oracle,
-parameter sensitivity, active constraints, failures, settings."""
+"""Paper B's MPC, Eq. (9)-(13) (PAPER_B.md §1, §4.4; finding F13): DPP, the fast paths (Riccati
+interior point, Clarabel on the same data) against the cvxpy problem, the Riccati Newton
+direction against a dense KKT solve, the unconstrained solution against a condensed
+least-squares oracle, parameter sensitivity, active constraints, failures, settings."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+import planners.mpc as mpc_module
+from cosim import kernels
+from planners import _mpc_ipm
+from planners._mpc_qp import ClarabelQP, RiccatiQP
 from planners.demos import healthy_demonstrations, resample, stack_phase
 from planners.mpc import MPCError, MPCSettings, SafeMPC
 from planners.promp import ProMP
@@ -29,7 +34,8 @@ def y_ref(promp, t0):
 
 @pytest.fixture(scope="module")
 def solvers():
-    return SafeMPC(solver="fast", tol=TIGHT), SafeMPC(solver="cvxpy", tol=TIGHT)
+    """The three solvers at tight tolerances: fast (Riccati), clarabel, cvxpy."""
+    return {name: SafeMPC(solver=name, tol=TIGHT) for name in ("fast", "clarabel", "cvxpy")}
 
 
 def random_case(promp, rng):
@@ -48,19 +54,73 @@ def test_cvxpy_problem_is_dpp_with_the_five_parameters():
     assert prob.is_qp()
 
 
-def test_fast_path_solves_the_same_qp_as_cvxpy_at_random_parameters(promp, solvers):
-    fast, slow = solvers
+@pytest.mark.parametrize("name", ["fast", "clarabel"])
+def test_fast_paths_solve_the_same_qp_as_cvxpy_at_random_parameters(promp, solvers, name):
+    fast, slow = solvers[name], solvers["cvxpy"]
+    assert isinstance(fast._qp_solver(name), RiccatiQP if name == "fast" else ClarabelQP)
     rng = np.random.default_rng(0)
     active_slack = 0
     for _ in range(40):
         case = random_case(promp, rng)
         a, b = fast.solve(**case), slow.solve(**case)
-        assert a.ok and b.ok and a.status == b.status == "Solved"
+        assert a.ok and b.ok and b.status == "Solved", (a.status, b.status)
         np.testing.assert_allclose(a.U, b.U, rtol=0, atol=1e-6)
         np.testing.assert_allclose(a.X, b.X, rtol=0, atol=1e-6)
         np.testing.assert_allclose(a.eps, b.eps, rtol=0, atol=1e-6)
+        assert a.cost == pytest.approx(b.cost, rel=1e-10)
         active_slack += a.eps.max() > 1e-3
     assert active_slack >= 5                # the soft constraint is active in some cases
+
+
+def test_riccati_newton_direction_equals_the_dense_kkt_solve(promp):
+    """One interior-point Newton system of planners/_mpc_ipm.py at a random interior point,
+    against numpy's solve of the full KKT matrix [[H + G^T D G, A_eq^T], [A_eq, 0]]."""
+    mpc = SafeMPC(solver="fast")
+    d = mpc._qp_solver("fast").data
+    rng = np.random.default_rng(5)
+    case = random_case(promp, rng)
+    d.update(case["x0"], case["g"], case["d_s"], mpc._wy * case["y_ref"], case["s_safe"])
+    n, nx, nv, M = 3, 7, d.n_var, d.n_in
+    z = rng.normal(0, 0.1, nv)
+    x = case["x0"]
+    for i in range(N):                                   # on the dynamics, as the iterates are
+        _mpc_ipm._roll(x, z[d._iu0 + i * n:d._iu0 + (i + 1) * n], case["g"], DT, case["d_s"],
+                       n, z[i * nx:(i + 1) * nx])
+        x = z[i * nx:(i + 1) * nx]
+    t, lam = rng.uniform(1e-3, 2, M), rng.uniform(1e-3, 3e3, M)
+    G = np.zeros((M, nv))
+    for r in range(M):
+        G[r, d.pos1[r]] += d.coef1[r]
+        if d.pos2[r] >= 0:
+            G[r, d.pos2[r]] += d.coef2[r]
+    rp = G @ z + t - d.h
+    rc = t * lam - 0.7
+    grad = d.P_diag * z + d.c + G.T @ lam
+    work = (np.empty(nv), np.empty(nv), np.empty(N), np.empty(M), np.empty((nx, nx)),
+            np.empty((nx, nx)), np.empty((nx, nx)), np.empty((N, n, nx)), np.empty((N, n, n)),
+            np.empty((N, n, nx)), np.empty(nx), np.empty(nx), np.empty((N, n)), np.empty(nx),
+            np.empty(nx))
+    dz, dt_, dl = np.empty(nv), np.empty(M), np.empty(M)
+    A_eq = d.A[:d.n_eq].toarray()
+    KKT = np.block([[np.diag(d.P_diag) + G.T @ ((lam / t)[:, None] * G), A_eq.T],
+                    [A_eq, np.zeros((d.n_eq, d.n_eq))]])
+    for store, rc_k in ((True, rc), (False, rc + 0.3)):     # factorize, then reuse it
+        assert _mpc_ipm._newton(t, lam, rp, rc_k, grad, d.P_diag, d.pos1, d.coef1, d.pos2,
+                                d.coef2, case["g"], DT, N, n, dz, dt_, dl, work, store)
+        rhs = -(grad + G.T @ ((lam * rp - rc_k) / t))
+        ref = np.linalg.solve(KKT, np.concatenate([rhs, np.zeros(d.n_eq)]))[:nv]
+        np.testing.assert_allclose(dz, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+        dt_ref = -rp - G @ ref
+        np.testing.assert_allclose(dt_, dt_ref, rtol=0, atol=1e-9 * np.abs(dt_ref).max())
+        np.testing.assert_allclose(dl, -(rc_k + lam * dt_ref) / t, rtol=1e-8, atol=1e-6)
+
+
+def test_fast_falls_back_to_clarabel_without_numba(monkeypatch):
+    monkeypatch.setitem(kernels._kernels, mpc_module._IPM_KERNELS,
+                        {"error": ImportError("numba disabled by the test"), "warned": True})
+    mpc = SafeMPC(solver="fast")
+    assert isinstance(mpc._qp_solver("fast"), ClarabelQP)
+    assert mpc.solve(np.zeros(7), np.zeros(3), np.zeros((6, N))).ok
 
 
 def condensed_oracle(mpc, x0, g, y, d_s):
@@ -91,7 +151,7 @@ def condensed_oracle(mpc, x0, g, y, d_s):
     return U.reshape(N, n).T
 
 
-@pytest.mark.parametrize("solver", ["fast", "cvxpy"])
+@pytest.mark.parametrize("solver", ["fast", "clarabel", "cvxpy"])
 def test_unconstrained_solution_equals_the_condensed_least_squares_oracle(promp, solver):
     far = dict(q_min_rad=[-1e3] * 3, q_max_rad=[1e3] * 3, v_max_rad_s=1e3, a_max_rad_s2=1e4,
                s_safe=1e6)
@@ -108,7 +168,7 @@ def test_unconstrained_solution_equals_the_condensed_least_squares_oracle(promp,
 
 
 def test_a_parameter_change_moves_the_solution(promp, solvers):
-    fast, _ = solvers
+    fast = solvers["fast"]
     rng = np.random.default_rng(2)
     case = random_case(promp, rng)
     case["x0"][0] = 2.0
@@ -124,11 +184,10 @@ def test_a_parameter_change_moves_the_solution(promp, solvers):
 
 
 def test_constraints_are_active_where_expected(promp, solvers):
-    fast, slow = solvers
     x0 = np.array([0.0, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0])
     g = np.zeros(3)
-    q_max = fast.q_max
-    for mpc in (fast, slow):
+    q_max = solvers["fast"].q_max
+    for mpc in solvers.values():
         # a reference beyond q_max on joint 1 and a step on joint 3
         y = np.zeros((6, N))
         y[0] = q_max[0] + 1.0
@@ -156,11 +215,12 @@ def test_constraints_are_active_where_expected(promp, solvers):
 
 
 def test_a_failed_solve_returns_its_status_and_never_raises(promp):
-    for solver in ("fast", "cvxpy"):
+    expected = {"fast": "MaxIterations", "clarabel": "PrimalInfeasible", "cvxpy": "infeasible"}
+    for solver, status in expected.items():
         mpc = SafeMPC(solver=solver)
         x0 = np.array([0.0, 2.2, 0.0, 0.0, 1.5, 0.0, 0.0])      # beyond q_max and rising
         res = mpc.solve(x0, np.zeros(3), np.zeros((6, N)))
-        assert not res.ok and "nfeasible" in res.status and np.all(res.u0 == 0)
+        assert not res.ok and res.status == status and np.all(res.u0 == 0)
         res = mpc.solve(np.full(7, np.nan), np.zeros(3), np.zeros((6, N)))
         assert not res.ok and res.status == "non-finite input: x0"
         ok = mpc.solve(np.zeros(7), np.zeros(3), np.zeros((6, N)))      # and it recovers
