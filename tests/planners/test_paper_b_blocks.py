@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import logging
+import re
 
 import numpy as np
 import pytest
@@ -156,7 +157,9 @@ def test_a_failing_mpc_holds_the_promp_reference_and_counts(files, caplog):
     after = df[df.index.to_numpy() >= 0.2]
     assert (after["planner.mpc_ok"] == 0).all()
     assert after["planner.mpc_fail_count"].iloc[-1] == 20           # one per 20 ms in 0.4 s
-    assert "MPC solve failed (MaxIterations)" in caplog.text       # the Riccati solver's word
+    # an infeasible QP: the Riccati solver ends by its iteration limit or numerically
+    assert re.search(r"MPC solve failed \((MaxIterations|NumericalError)\), failure 1;",
+                     caplog.text)
     # the fallback is a critically damped return (10 rad/s) to the ProMP mean: the start pose
     # was held at rest while the mean starts with a small velocity, so the error rises to
     # e(t) = v(0) t exp(-w t): at most |v(0)| / (e w), and 4 e^-3 = 0.2 of that 0.4 s later
