@@ -25,7 +25,9 @@ Three solvers of the same QP (``solver``):
   only what changes per solve (no canonicalization).
 * ``"fast"`` (default): the same data solved by a structured interior-point method with a
   Riccati recursion, compiled by numba (:mod:`planners._mpc_ipm`); "clarabel" when numba does
-  not import (logged once).
+  not import (logged once). The kernel compiles when the first "fast" SafeMPC of a process is
+  built (about 15 s with an empty numba cache, then loaded from ``planners/__pycache__`` in
+  under a second), never inside a solve.
 
 Tests hold all three together to 1e-6 in U at tight tolerances; ``benchmarks/bench_paper_b.py``
 prints the solve times. A solve that fails (infeasible, iteration limit, non-finite input)
@@ -170,7 +172,7 @@ class SafeMPC:
             kernel = None
             if name == "fast":
                 kernel = kernels.resolve_backend("auto", _IPM_KERNELS, "SafeMPC",
-                                                 reference="clarabel")
+                                                 reference="clarabel", prepare=_warm_up)
             if kernel is None:
                 self._qp[name] = ClarabelQP(data, st.clarabel_settings())
             else:
@@ -273,6 +275,14 @@ class SafeMPC:
         X, U, eps = (v.value.copy() for v in self._vars)
         return MPCResult(True, OK_STATUSES[prob.status == cp.OPTIMAL_INACCURATE], U[:, 0].copy(),
                          U, X, eps)
+
+
+def _warm_up(module) -> None:  # noqa: ANN001 - the kernel module
+    """Compile the Riccati kernel (or load it from numba's cache) with the argument types of
+    the real calls, on a one-joint, two-step problem: once per process, at construction."""
+    data = QPData(1, 2, 0.02, np.ones(3), np.ones(1), 1.0, -np.ones(1), np.ones(1),
+                  np.ones(1), np.ones(1))
+    RiccatiQP(data, module, 1e-8).solve(np.zeros(3), np.zeros(1), 0.0, np.zeros((2, 2)), 1.0)
 
 
 def _rebuild_mpc(settings: dict) -> SafeMPC:
