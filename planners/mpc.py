@@ -316,7 +316,9 @@ class SafeMPCPlanner(Block):
     ``u = qdd_ref + w^2 (q_ref - q_d) + 2 w (qd_ref - qd_d)`` (clipped to a_max) brings the
     plan back to the ProMP mean without a jump. Before ``start_s`` the start pose is held
     (qd = qdd = 0); after the end (``repeat`` off) the reference is the end pose at rest.
-    With ``mpc`` off the outputs are exactly the ProMP mean (Eq. (7)).
+    With ``mpc`` off the outputs are exactly the ProMP mean (Eq. (7)); with ``repeat`` that
+    mean restarts at every period, so q_d steps by mean(z=1) - mean(z=0) there (with the MPC
+    on, the plan absorbs the step smoothly).
     """
 
     Params = SafeMPCPlannerParams

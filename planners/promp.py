@@ -163,7 +163,7 @@ class ProMP:
         if q.shape[1] < self.D:
             raise ProMPError(f"ProMP.{what}: N_z = {q.shape[1]} phase points, fewer than the "
                              f"{self.D} basis functions")
-        if self.k and q.shape[1] != self.n_z:
+        if what == "append" and q.shape[1] != self.n_z:
             raise ProMPError(f"ProMP.{what}: the new demonstrations have N_z = {q.shape[1]}, "
                              f"the model's have {self.n_z}; resample to one grid")
         for name, a in (("q", q), ("dq_dz", dq)):

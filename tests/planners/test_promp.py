@@ -211,6 +211,7 @@ def test_bad_input_is_named(fitted, healthy, tmp_path):
         ProMP().fit(bad, dq[:7])
     with pytest.raises(ProMPError, match="N_z = 100"):
         ProMP().fit(q[:7], dq[:7]).append(q[7, ::2], dq[7, ::2])
+    assert ProMP().fit(q[:7], dq[:7]).fit(q[:7, ::2], dq[:7, ::2]).n_z == 100   # a new grid
     with pytest.raises(ProMPError, match="divisor"):
         ProMP().fit(q[:1], dq[:1])
     with pytest.raises(ProMPError, match=r"phase must lie in \[0, 1\]"):
