@@ -1,28 +1,21 @@
-"""Helpers shared by the controller blocks: loading a known model from a ``"module:Class"``
-path, checked gain matrices, and loading the numba kernels of the fast steps.
-
-Nothing here is executed from strings: a model path is imported with
-:func:`importlib.import_module` and the class is looked up with :func:`getattr`.
-"""
+"""Helpers shared by the controller blocks: loading a known model from a class path (the
+syntax of :mod:`cosim.classpath`, as a scenario's ``block:``), the model's sizes, and checked
+gain matrices. (Compiled backends: :class:`cosim.kernels.CompiledBackend`.)"""
 
 from __future__ import annotations
 
-import importlib
 import logging
-import re
 from collections.abc import Mapping
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 
-from cosim import kernels
 from cosim.block import matrix
+from cosim.classpath import ClassPathError, resolve_class, split
 from cosim.errors import ExocosimError
 from plant.model import RigidBodyModel
 
 log = logging.getLogger(__name__)
-_PATH = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 
 
 class ControllerConfigError(ExocosimError, ValueError):
@@ -30,9 +23,9 @@ class ControllerConfigError(ExocosimError, ValueError):
 
 
 def check_model_path(value: str) -> str:
-    """Validate the spelling ``"package.module:ClassName"`` (no import yet)."""
-    if not _PATH.match(value):
-        raise ValueError(f"expected an import path 'package.module:ClassName', found {value!r}")
+    """Validate the spelling of a model's class path (see :mod:`cosim.classpath`; no
+    import yet)."""
+    split(value)
     return value
 
 
@@ -40,26 +33,17 @@ def load_model(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | No
                where: str) -> RigidBodyModel:
     """Instantiate the known model.
 
-    ``spec`` is an import path ``"module:Class"``, a class, or an already built model object
-    (then ``params`` must be empty). The result must implement
+    ``spec`` is a class path (``plant.wrist_model.WristModel`` or ``module:Class``, the syntax
+    of a scenario's ``block:``, :mod:`cosim.classpath`), a class, or an already built model
+    object (then ``params`` must be empty). The result must implement
     :class:`plant.model.RigidBodyModel`.
     """
     params = dict(params or {})
     if isinstance(spec, str):
-        module_name, _, class_name = check_model_path(spec).partition(":")
         try:
-            module = importlib.import_module(module_name)
-        except ImportError as exc:
-            raise ControllerConfigError(
-                f"{where}: parameter 'model' = {spec!r}: cannot import module "
-                f"'{module_name}' ({exc})") from exc
-        try:
-            cls = getattr(module, class_name)
-        except AttributeError:
-            names = sorted(n for n in vars(module) if not n.startswith("_"))
-            raise ControllerConfigError(
-                f"{where}: parameter 'model' = {spec!r}: module '{module_name}' has no "
-                f"'{class_name}'; it defines: {', '.join(names)}") from None
+            cls = resolve_class(spec)
+        except ClassPathError as exc:
+            raise ControllerConfigError(f"{where}: parameter 'model': {exc}") from None
     else:
         cls = spec
     if isinstance(cls, type):
@@ -81,6 +65,24 @@ def load_model(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | No
             f"{where}: model {type(model).__name__} does not implement "
             f"plant.model.RigidBodyModel; missing: {', '.join(missing)}")
     return model
+
+
+def model_sizes(spec: str | type | RigidBodyModel, params: Mapping[str, Any] | None,
+                where: str) -> tuple[int, int, int]:
+    """``(n_q, n_u, n_p)`` of the known model without building it when its class declares
+    them as class attributes (as plant.wrist_model.WristModel does); otherwise the model is
+    built once with ``params`` to read them."""
+    owner = spec                                   # an instance, or its class
+    if isinstance(spec, str):
+        try:
+            owner = resolve_class(spec)
+        except ClassPathError as exc:
+            raise ControllerConfigError(f"{where}: parameter 'model': {exc}") from None
+    sizes = [getattr(owner, k, None) for k in ("n_q", "n_u", "n_p")]
+    if all(isinstance(v, int) for v in sizes):
+        return sizes[0], sizes[1], sizes[2]
+    model = load_model(spec, params, where)
+    return int(model.n_q), int(model.n_u), int(model.n_p)
 
 
 def gain_matrix(value: Any, n: int, name: str, *, allow_zero: bool = False,
@@ -128,12 +130,3 @@ def solve_small(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.array([A[1, 1] * b[0] - A[0, 1] * b[1],
                          A[0, 0] * b[1] - A[1, 0] * b[0]]) / det
     return np.linalg.solve(A, b)
-
-
-def resolve_backend(backend: str, module: str, where: str, unsupported: str = ""
-                    ) -> ModuleType | None:
-    """:func:`cosim.kernels.resolve_backend` for controllers: the reference is the numpy
-    step and every problem is a :class:`ControllerConfigError`."""
-    return kernels.resolve_backend(backend, module, where, unsupported=unsupported,
-                                   error=ControllerConfigError,
-                                   unavailable=ControllerConfigError)

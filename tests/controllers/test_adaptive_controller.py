@@ -136,12 +136,13 @@ def test_estimated_M2_uses_the_adapted_model(oracle):
 
 def test_controllers_import_only_the_block_contract():
     """controllers/ may import cosim.block, cosim.errors, cosim.kernels (``from cosim import
-    kernels``) and plant.model, nothing else of the project (DESIGN: blocks do not import the
-    master)."""
+    kernels``), cosim.classpath and plant.model, nothing else of the project (DESIGN: blocks
+    do not import the master)."""
     import ast
     from pathlib import Path
     root = Path(__file__).resolve().parents[2] / "controllers"
-    allowed = {"cosim", "cosim.block", "cosim.errors", "cosim.kernels", "plant.model"}
+    allowed = {"cosim", "cosim.block", "cosim.errors", "cosim.kernels", "cosim.classpath",
+               "plant.model"}
     for path in ("adaptive.py", "bmflc.py", "ekf.py", "_common.py"):
         tree = ast.parse((root / path).read_text())
         for node in ast.walk(tree):
@@ -338,31 +339,35 @@ def test_delta_estimates_the_interaction_eq24(oracle):
     ({"p0": [1.0, 2.0]}, "p0: expected a scalar or 7 values"),
     ({"tau_max_nm": -1.0}, "tau_max_nm must be > 0"),
     ({"tau_max_nm": [1.0, 1.0, 1.0]}, "tau_max_nm: expected a scalar or 2 values"),
-    ({"n_q": 3}, "n_q = 3 but model TwoLinkArm has n_q = 2"),
+    ({"n_q": 3}, "n_q = 3 but the model has n_q = 2"),
     ({"bmflc_band_hz": (3.0, 130.0)}, "at or above the Nyquist frequency 125 Hz"),
     ({"bmflc_band_hz": (6.0, 3.0)}, "expected 0 < f_low < f_high"),
     ({"model_params": {"mass": 1.0}}, "cannot build model TwoLinkArm with model_params"),
 ])
 def test_bad_parameters_raise_clear_errors(oracle, params, match):
+    # ValueError: a ValidationError of the Params (checked at validate) or a
+    # ControllerConfigError of ports()/check()/setup()
     base = {"model": oracle.path, "model_params": oracle.P_TRUE}
-    with pytest.raises(ControllerConfigError, match=match):
+    with pytest.raises(ValueError, match=match):
         AdaptiveController({**base, **params})
 
 
 @pytest.mark.parametrize("model, match", [
     ("no_such_package.models:Arm", "cannot import module 'no_such_package.models'"),
-    ("controllers.bmflc:NoSuchModel", "has no 'NoSuchModel'; it defines: .*BMFLC"),
-    ("controllers.bmflc:BMFLC", "does not implement plant.model.RigidBodyModel; missing: n_q"),
+    ("controllers.bmflc:NoSuchModel", "has no class 'NoSuchModel'; classes there: .*BMFLC"),
+    ("controllers.bmflc.BMFLC", "does not implement plant.model.RigidBodyModel; missing: n_q"),
 ])
 def test_bad_model_path_raises_clear_errors(model, match):
-    with pytest.raises(ControllerConfigError, match=match):
+    with pytest.raises(ValueError, match=match):
         AdaptiveController({"model": model})
 
 
 def test_bad_spelling_and_unknown_parameter_are_validation_errors(oracle):
     from pydantic import ValidationError
-    with pytest.raises(ValidationError, match="expected an import path"):
+    with pytest.raises(ValidationError, match="is not a class path"):
         AdaptiveController({"model": "os.system('x')"})
+    with pytest.raises(ValidationError, match="for your own module write 'os.path:join'"):
+        AdaptiveController({"model": "os.path.join"})
     with pytest.raises(ValidationError, match="K_1"):
         AdaptiveController({"model": oracle.path, "K_1": 4.0})
     with pytest.raises(ValidationError, match="Gamma_bmflc_inv"):
@@ -379,17 +384,17 @@ def test_runtime_parameter_changes(oracle):
     ctrl.step(0.0)
     u2, _ = hand_law(arm, *state, 2.0 * np.eye(2), 16.0 * np.eye(2))
     np.testing.assert_allclose(ctrl.u2.v, u2, rtol=1e-12)
-    with pytest.raises(ControllerConfigError, match="'bmflc_step_hz' fixes sizes"):
+    with pytest.raises(ValueError, match="'bmflc_step_hz' is fixed during a run; tunable: K1"):
         ctrl.set_parameter("bmflc_step_hz", 0.5)
     assert ctrl.p.bmflc_step_hz == 0.1
-    with pytest.raises(ControllerConfigError, match="R_inv: must be positive definite"):
-        ctrl.set_parameter("R_inv", -1.0)
+    with pytest.raises(ValueError, match="R_inv: must be positive definite"):
+        ctrl.set_parameter("R_inv", -1.0)          # the Params refuse it; nothing changes
     assert ctrl.p.R_inv == 0.0625
     np.testing.assert_array_equal(ctrl.R, 16.0 * np.eye(2))
 
 
 def test_default_model_is_the_wrist_model_path():
-    assert AdaptiveController.Params().model == "plant.wrist_model:WristModel"
+    assert AdaptiveController.Params().model == "plant.wrist_model.WristModel"
 
 
 def test_bad_runtime_inputs_raise_located_errors(oracle):
