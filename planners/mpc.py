@@ -50,12 +50,13 @@ from typing import Literal
 
 import cvxpy as cp
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from cosim import kernels
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Input, Output, tunable
 from cosim.errors import ExocosimError
 from planners._mpc_qp import OK_STATUSES, ClarabelQP, QPData, RiccatiQP
+from planners._store import existing_file
 from planners.promp import ProMP
 
 __all__ = ["MPCError", "MPCResult", "MPCSettings", "SafeMPC", "SafeMPCPlanner"]
@@ -293,11 +294,18 @@ class SafeMPCPlannerParams(MPCSettings):
     promp_file: str = Field(description="trained ProMP .npz (ProMP.save)")
     duration_s: float = Field(6.0, gt=0, description="playback duration T of the ProMP")
     start_s: float = Field(0.0, ge=0, description="start of the motion; start pose before")
-    repeat: bool = Field(False, description="repeat the motion every T (else hold the end)")
-    mpc: bool = Field(True, description="False: output the plain ProMP mean (Eq. (7))")
-    use_tau_rate: bool = Field(False, description="add d_s = (ds/dtau)^T tau_o' dt (Eq. (11))")
-    fallback_omega_rad_s: float = Field(10.0, gt=0, description="after a failed solve: "
-                                        "critically damped return to the ProMP mean")
+    repeat: bool = tunable(False, description="repeat the motion every T (else hold the end)")
+    mpc: bool = tunable(True, description="False: output the plain ProMP mean (Eq. (7))")
+    s_safe: float = tunable(3.0, description="score bound of the safe region (soft)")
+    use_tau_rate: bool = tunable(False, description="add d_s = (ds/dtau)^T tau_o' dt "
+                                 "(Eq. (11))")
+    fallback_omega_rad_s: float = tunable(10.0, gt=0, description="after a failed solve: "
+                                          "critically damped return to the ProMP mean")
+
+    @field_validator("promp_file")
+    @classmethod
+    def _exists(cls, v: str) -> str:
+        return existing_file(v, "ProMP")
 
 
 class SafeMPCPlanner(Block):
@@ -324,30 +332,41 @@ class SafeMPCPlanner(Block):
     Params = SafeMPCPlannerParams
     period_s = 0.004
 
+    @classmethod
+    def ports(cls, p: SafeMPCPlannerParams) -> list:
+        n = p.n
+        return [Input("s", 1, "1", description="anomaly score (Eq. (8))"),
+                Input("ds_dq", n, "1/rad", description="ds/dq (Eq. (9))"),
+                Input("ds_dtau", n, "1/(N.m)", description="ds/dtau_o (Eq. (9))"),
+                Input("tau_o", n, "N.m", description="SEA output torque"),
+                Output("q_d", n, "rad", description="planned position"),
+                Output("qd_d", n, "rad/s", description="planned velocity"),
+                Output("qdd_d", n, "rad/s2", description="u_a (Eq. (10))"),
+                Output("phase", 1, "1", description="z = t / T"),
+                Output("mpc_ok", 1, "1", start=1.0,
+                       description="1 when the last solve succeeded"),
+                Output("mpc_fail_count", 1, "1", description="failed solves so far")]
+
+    @classmethod
+    def check(cls, p: SafeMPCPlannerParams, period_s: float) -> None:
+        ratio = p.dt_mpc_s / period_s
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise MPCError(f"SafeMPCPlanner: dt_mpc_s = {p.dt_mpc_s} s must be a whole "
+                           f"multiple of the block period {period_s} s")
+
     def setup(self) -> None:
         p, n = self.p, self.p.n
-        self.s = self.declare_input("s", 1, "1", description="anomaly score (Eq. (8))")
-        self.ds_dq = self.declare_input("ds_dq", n, "1/rad", description="ds/dq (Eq. (9))")
-        self.ds_dtau = self.declare_input("ds_dtau", n, "1/(N.m)",
-                                          description="ds/dtau_o (Eq. (9))")
-        self.tau_o = self.declare_input("tau_o", n, "N.m", description="SEA output torque")
-        self.q_d = self.declare_output("q_d", n, "rad", description="planned position")
-        self.qd_d = self.declare_output("qd_d", n, "rad/s", description="planned velocity")
-        self.qdd_d = self.declare_output("qdd_d", n, "rad/s2", description="u_a (Eq. (10))")
-        self.phase = self.declare_output("phase", 1, "1", description="z = t / T")
-        self.mpc_ok = self.declare_output("mpc_ok", 1, "1", start=1.0,
-                                          description="1 when the last solve succeeded")
-        self.mpc_fail_count = self.declare_output("mpc_fail_count", 1, "1",
-                                                  description="failed solves so far")
+        i, o = self.inputs, self.outputs
+        self.s, self.ds_dq, self.ds_dtau, self.tau_o = (i["s"], i["ds_dq"], i["ds_dtau"],
+                                                        i["tau_o"])
+        self.q_d, self.qd_d, self.qdd_d = o["q_d"], o["qd_d"], o["qdd_d"]
+        self.phase, self.mpc_ok, self.mpc_fail_count = (o["phase"], o["mpc_ok"],
+                                                        o["mpc_fail_count"])
         self.promp = ProMP.load(p.promp_file)
         if self.promp.n != n:
             raise MPCError(f"SafeMPCPlanner: ProMP file '{p.promp_file}' has "
                            f"{self.promp.n} joints, the block has n = {n}")
-        ratio = p.dt_mpc_s / self.period_s
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise MPCError(f"SafeMPCPlanner: dt_mpc_s = {p.dt_mpc_s} s must be a whole "
-                           f"multiple of the block period {self.period_s} s")
-        self.every = int(round(ratio))
+        self.every = int(round(p.dt_mpc_s / self.period_s))
         self.mpc = SafeMPC(p)
         self._offsets = p.dt_mpc_s * np.arange(1, p.horizon + 1)
         self._y_ref = np.zeros((2 * n, p.horizon))
@@ -413,7 +432,7 @@ class SafeMPCPlanner(Block):
                 d_s = float(self.ds_dtau.v @ (tau - self._tau_prev))  # (ds/dtau)^T tau' dt
             self._tau_prev = tau
         x0 = np.concatenate([self.s.v, self.x_q, self.x_v])
-        res = self.mpc.solve(x0, self.ds_dq.v, self._y_ref, d_s)
+        res = self.mpc.solve(x0, self.ds_dq.v, self._y_ref, d_s, s_safe=p.s_safe)
         self.last_result = res
         self.failed = not res.ok
         if res.ok:

@@ -38,12 +38,12 @@ from types import ModuleType
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
-from cosim import kernels
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Input, Output
 from cosim.errors import ExocosimError
-from planners._store import load_npz, save_npz, sha256_of
+from cosim.kernels import CompiledBackend
+from planners._store import existing_file, load_npz, save_npz, sha256_of
 
 __all__ = ["SafetyGrader", "VAEError", "VAEGrader"]
 
@@ -75,17 +75,23 @@ def _views(flat: np.ndarray, shapes: dict[str, tuple[int, ...]]) -> dict[str, np
 
 
 def _warm_up(module: ModuleType) -> None:
-    g = VAEGrader(1, hidden=4, backend="numba")
-    g.kappa = 1.0
-    g.score_grad(np.zeros(1), np.zeros(1))
+    """Compile the kernel (or load it from numba's cache) with the real argument types."""
+    out = np.zeros(3)
+    theta = np.zeros(sum(math.prod(s) for s in layer_shapes(2, 4, 1).values()))
+    module.score_grad(np.zeros(1), np.zeros(1), theta, np.zeros(2), np.ones(2), 1.0, 1, 4, 1,
+                      out)
 
 
-class VAEGrader:
+class VAEGrader(CompiledBackend):
     """VAE anomaly grader over ``n_joints`` joints (x = [q; tau_o], 2n inputs).
 
     Parameters: ``hidden`` (32) and ``latent`` (2) sizes, ``beta`` (1) of the KL term, ``seed``
     of the weight initialisation, ``backend`` of :meth:`score_grad`.
     """
+
+    KERNELS = _KERNELS
+    KERNEL_PREPARE = _warm_up
+    BACKEND_ERRORS = (VAEError, ImportError)
 
     def __init__(self, n_joints: int = 3, *, hidden: int = 32, latent: int = 2,
                  beta: float = 1.0, seed: int = 0, backend: Backend = "auto"):
@@ -110,22 +116,19 @@ class VAEGrader:
         self.kappa = float("nan")
         self.data_sha256 = ""
         self.info: dict = {"seed": seed}
-        self._nb = kernels.resolve_backend(backend, _KERNELS, "VAEGrader", prepare=_warm_up)
-        self.backend = "numpy" if self._nb is None else "numba"
+        self.use_backend(backend, "VAEGrader")
         self._out = np.zeros(1 + self.n_in)
 
-    # copy and pickle: ``w`` holds views into ``theta`` and ``_nb`` is a module, so both are
-    # rebuilt rather than copied
+    # copy and pickle (CompiledBackend drops and reloads the kernel module): ``w`` holds views
+    # into ``theta``, which a copy would split, so it is rebuilt
     def __getstate__(self) -> dict:
-        state = dict(self.__dict__)
-        del state["w"], state["_nb"]
+        state = super().__getstate__()
+        del state["w"]
         return state
 
     def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
+        super().__setstate__(state)
         self.w = _views(self.theta, self.shapes)
-        self._nb = None if self.backend == "numpy" else kernels.resolve_backend(
-            "numba", _KERNELS, "VAEGrader", prepare=_warm_up)
 
     # -- the network ---------------------------------------------------------------------------
     def encode(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -320,6 +323,11 @@ class SafetyGraderParams(BlockParams):
     n: int = Field(3, ge=1, description="number of joints; must match the weights file")
     backend: Backend = Field("auto", description="score+gradient compiled by numba or numpy")
 
+    @field_validator("weights_file")
+    @classmethod
+    def _exists(cls, v: str) -> str:
+        return existing_file(v, "VAEGrader weights")
+
 
 class SafetyGrader(Block):
     """The VAE safety grader as a 250 Hz block (paper B, Eq. (8)-(9)).
@@ -331,18 +339,23 @@ class SafetyGrader(Block):
     Params = SafetyGraderParams
     period_s = 0.004
 
+    @classmethod
+    def ports(cls, p: SafetyGraderParams) -> list:
+        n = p.n
+        return [Input("q", n, "rad", description="joint angles"),
+                Input("tau_o", n, "N.m", description="SEA output torque"),
+                Output("s", 1, "1", description="anomaly score s (Eq. (8))"),
+                Output("ds_dq", n, "1/rad", description="ds/dq (Eq. (9))"),
+                Output("ds_dtau", n, "1/(N.m)", description="ds/dtau_o (Eq. (9))")]
+
     def setup(self) -> None:
-        n = self.p.n
-        self.q = self.declare_input("q", n, "rad", description="joint angles")
-        self.tau_o = self.declare_input("tau_o", n, "N.m", description="SEA output torque")
-        self.s = self.declare_output("s", 1, "1", description="anomaly score s (Eq. (8))")
-        self.ds_dq = self.declare_output("ds_dq", n, "1/rad", description="ds/dq (Eq. (9))")
-        self.ds_dtau = self.declare_output("ds_dtau", n, "1/(N.m)",
-                                           description="ds/dtau_o (Eq. (9))")
+        self.q, self.tau_o = self.inputs["q"], self.inputs["tau_o"]
+        self.s, self.ds_dq = self.outputs["s"], self.outputs["ds_dq"]
+        self.ds_dtau = self.outputs["ds_dtau"]
         self.grader = VAEGrader.load(self.p.weights_file, backend=self.p.backend)
-        if self.grader.n != n:
+        if self.grader.n != self.p.n:
             raise VAEError(f"SafetyGrader: weights file '{self.p.weights_file}' is for "
-                           f"{self.grader.n} joints, the block has n = {n}")
+                           f"{self.grader.n} joints, the block has n = {self.p.n}")
 
     def step(self, t: float) -> None:
         q, tau = self.q.v, self.tau_o.v

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import exocosim
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Output
 from cosim.errors import ScenarioError
 from planners.demos import healthy_demonstrations, resample, stack_phase
 from planners.mpc import SafeMPCPlanner as SafeMPCPlannerBlock
@@ -32,9 +32,12 @@ class ConstantSource(Block):
         q_rad: list[float] = [0.0, 0.0, 0.0]
         tau_o_nm: list[float] = [0.0, 0.0, 0.0]
 
+    @classmethod
+    def ports(cls, p):
+        return [Output("q", 3, "rad"), Output("tau_o", 3, "N.m")]
+
     def setup(self) -> None:
-        self.q = self.declare_output("q", 3, "rad")
-        self.tau_o = self.declare_output("tau_o", 3, "N.m")
+        self.q, self.tau_o = self.outputs["q"], self.outputs["tau_o"]
 
     def step(self, t: float) -> None:
         self.q.v[:] = self.p.q_rad
@@ -195,12 +198,18 @@ def test_bad_parameters_are_located(files, tmp_path):
         exocosim.simulate(bad)
     bad = scenario(files)
     bad["components"]["grader"]["parameters"]["weights_file"] = str(tmp_path / "none.npz")
-    with pytest.raises(ScenarioError, match=r"components.grader.parameters.*not found"):
+    with pytest.raises(ScenarioError,
+                       match=r"components.grader.parameters.weights_file.*not found"):
         exocosim.simulate(bad)
     bad = scenario(files)
     bad["components"]["grader"]["parameters"]["n"] = 2
-    with pytest.raises(ScenarioError, match="is for 3 joints, the block has n = 2"):
+    with pytest.raises(ScenarioError, match=r"size mismatch connecting 'src.q' \(3 element"):
         exocosim.simulate(bad)
+    with pytest.raises(ValueError, match="is for 3 joints, the block has n = 2"):
+        SafetyGraderBlock({"weights_file": files["vae"], "n": 2})
+    with pytest.raises(ValueError, match="has 3 joints, the block has n = 2"):
+        SafeMPCPlannerBlock({"promp_file": files["promp"], "n": 2,
+                             "q_min_rad": [-1, -1], "q_max_rad": [1, 1]})
     bad = scenario(files, {"horizn": 10})
     with pytest.raises(ScenarioError, match="no parameter 'horizn'"):
         exocosim.simulate(bad)
@@ -236,3 +245,16 @@ def test_blocks_copy_and_pickle_with_their_state(files):
     assert g2.grader.backend == grader.grader.backend
     g2.grader.theta[0] += 1.0                          # the views follow the copied vector
     assert g2.grader.w["W1"][0, 0] == g2.grader.theta[0]
+
+
+def test_events_switch_the_mpc_off_and_fixed_fields_are_refused(files):
+    scn = scenario(files, tau=MILD_TAU)
+    scn["events"] = [{"at": 0.5, "set": {"planner.mpc": False}}]
+    df = block_ticks(exocosim.simulate(scn).signals)
+    t = df.index.to_numpy()
+    mean = ProMP.load(files["promp"]).mean(np.clip((t - 0.2) / 6.0, 0, 1), 6.0)[0]
+    dev = np.abs(cols(df, "planner.q_d") - mean).max(1)
+    assert dev[(t > 0.3) & (t < 0.5)].max() > 1e-4 and dev[t >= 0.5].max() < 1e-12
+    scn["events"] = [{"at": 0.5, "set": {"planner.horizon": 10}}]
+    with pytest.raises(ScenarioError, match="horizon"):
+        exocosim.simulate(scn)
