@@ -5,8 +5,9 @@
   through Clarabel on the same data with in-place updates, and through the fast path (the
   Riccati interior-point kernel, numba), on the same sequence of parameter values: the ProMP
   reference along the task, a score s in [0, 4], a gradient ds/dq ~ N(0, 2^2); the two
-  solutions' costs (Eq. (13)) must agree with cvxpy's to 1e-6 (relative) at the default
-  tolerance (1e-8), else the script stops. Solvers alternate per repeat.
+  solutions' costs (Eq. (13)) must agree with cvxpy's to 1e-6 relative to the size of the
+  reference term y^T Q y at the default tolerance (1e-8), else the script stops. Solvers
+  alternate per repeat.
 * ``vae_score_grad_us``: median time of one ``VAEGrader.score_grad`` call (score of Eq. (8)
   and its gradient for Eq. (9)) with the default backend (numba when it imports), and
   ``vae_score_grad_us_numpy`` for the numpy reference.
@@ -71,7 +72,11 @@ def bench_mpc(promp: ProMP, solves: int, repeats: int) -> dict[str, float]:
             a = mpcs[name].solve(**case)
             if not (a.ok and b.ok):
                 raise SystemExit(f"MPC solve failed: {name} {a.status}, cvxpy {b.status}")
-            worst = max(worst, abs(a.cost - b.cost) / (1.0 + abs(b.cost)))
+            # relative to the size of the cost's terms: the reference term y^T Q y alone
+            # (Eq. (13) nearly cancels it when the plan tracks well)
+            size = 1.0 + abs(b.cost) + float(np.sum(mpcs[name].w_state[1:, None]
+                                                    * case["y_ref"] ** 2))
+            worst = max(worst, abs(a.cost - b.cost) / size)
             du = max(du, float(np.abs(a.U - b.U).max()))
     if worst > 1e-6:
         raise SystemExit(f"fast path and cvxpy reach costs {worst:.3g} apart (relative)")
