@@ -23,7 +23,9 @@ Two forms, both read by :func:`read_demonstrations`:
   or a folder of such files (read in sorted name order);
 * one long file with a ``demo`` column; rows of a demonstration keep their file order.
 
-Any other column is an error (a misspelt ``qd[l]`` must not pass unnoticed). Errors name the
+Any other column is an error (a misspelt ``qd[l]`` must not pass unnoticed).
+:func:`from_signals` takes the same columns from a co-simulation run's recorded signals
+(``plant.q[i]``, ``plant.qd[i]``, ``plant.tau_o[i]``). Errors name the
 file, the demonstration, the column and the row (1-based data row; in a CSV file, line =
 row + 1).
 
@@ -59,7 +61,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from cosim.errors import ExocosimError
 
-__all__ = ["Demonstration", "DemonstrationError", "PhaseDemo", "ReachTask",
+__all__ = ["Demonstration", "DemonstrationError", "PhaseDemo", "ReachTask", "from_signals",
            "healthy_demonstrations", "min_jerk_reach", "read_demonstrations", "resample",
            "stack_phase", "write_demonstrations"]
 
@@ -265,6 +267,36 @@ def _from_frame(df: pd.DataFrame, cols: dict[str, list[str]], name: str,
         return Demonstration(t, q, qd, tau, name)
     except DemonstrationError as exc:
         raise DemonstrationError(f"{where}{exc}") from None
+
+
+def from_signals(signals: pd.DataFrame, component: str = "plant", *, n: int = 3,
+                 start_s: float | None = None, stop_s: float | None = None,
+                 name: str = "demo") -> Demonstration:
+    """A demonstration from a run's recorded signals (``RunResult.signals``: time index in s,
+    columns ``<component>.q[i]``, ``.qd[i]``, ``.tau_o[i]``, the plant contract's names),
+    cut to [start_s, stop_s] and with the time starting at 0. ``qd`` and ``tau_o`` are
+    optional as in the file layout."""
+    df = signals
+    if start_s is not None or stop_s is not None:
+        t = df.index.to_numpy()
+        keep = np.ones(t.size, dtype=bool)
+        if start_s is not None:
+            keep &= t >= start_s - 1e-12
+        if stop_s is not None:
+            keep &= t <= stop_s + 1e-12
+        df = df[keep]
+    cols = {base: [f"{component}.{_col(base, i, n)}" for i in range(n)]
+            for base in ("q", "qd", "tau_o")}
+    missing = [c for c in cols["q"] if c not in df.columns]
+    if missing:
+        raise DemonstrationError(f"from_signals: columns {', '.join(missing)} not recorded; "
+                                 f"recorded: {', '.join(map(str, df.columns[:12]))}")
+    frame = pd.DataFrame({"t": df.index.to_numpy() - df.index.to_numpy()[0]})
+    for base, names in cols.items():
+        if all(c in df.columns for c in names):
+            for i, c in enumerate(names):
+                frame[_col(base, i, n)] = df[c].to_numpy()
+    return _from_frame(frame, _columns(frame, Path(f"<signals of '{component}'>")), name, "")
 
 
 def write_demonstrations(demos: Iterable[Demonstration], path: str | Path, *,

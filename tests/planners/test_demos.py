@@ -13,6 +13,7 @@ from planners.demos import (
     Demonstration,
     DemonstrationError,
     ReachTask,
+    from_signals,
     healthy_demonstrations,
     min_jerk_reach,
     read_demonstrations,
@@ -187,3 +188,19 @@ def test_task_checks_its_sizes():
         ReachTask(peaks_deg=[10.0, 20.0], inertia_kg_m2=[1, 1], damping_nms_rad=[1, 1])
     with pytest.raises(ValueError, match="extra"):
         ReachTask(peak_deg=[1.0])
+
+
+def test_from_signals_of_a_run(demos):
+    d = demos[0]
+    cols = {f"plant.{b}[{i + 1}]": a[:, i] for b, a in (("q", d.q), ("qd", d.qd),
+                                                        ("tau_o", d.tau_o)) for i in range(3)}
+    signals = pd.DataFrame(cols, index=d.t + 2.0)          # recorded from t = 2 s on
+    signals["human.r1[1]"] = 0.0
+    back = from_signals(signals, start_s=2.0, name="rep1")
+    np.testing.assert_allclose(back.t, d.t, atol=1e-12)
+    np.testing.assert_array_equal(back.q, d.q)
+    np.testing.assert_array_equal(back.tau_o, d.tau_o)
+    cut = from_signals(signals, start_s=3.0, stop_s=4.0)
+    assert cut.t[0] == 0 and cut.duration_s == pytest.approx(1.0, abs=0.005)
+    with pytest.raises(DemonstrationError, match=r"columns robot.q\[1\]"):
+        from_signals(signals, "robot")
