@@ -1,10 +1,11 @@
 """The contract between the master and every kind of component.
 
-:class:`Component` is what :class:`cosim.master.Master` calls, and all it calls: FMU components
-(:class:`cosim.fmu.FMUComponent`), Python blocks (:class:`cosim.blocks.BlockComponent`), and the
-kinds to come (a model-exchange FMU integrated at the component's period, a component isolated
-in a child process). A new kind implements this protocol and a ``from_plan(cp)`` constructor,
-and adds that constructor to :data:`cosim.master.KINDS` under its ``ComponentPlan.kind``.
+:class:`Component` is what :class:`cosim.master.Master` calls, and all it calls: co-simulation
+FMUs (:class:`cosim.fmu.FMUComponent`), model-exchange FMUs integrated at the component's
+period (:class:`cosim.me.MEComponent`), Python blocks (:class:`cosim.blocks.BlockComponent`),
+and the kinds to come (a component isolated in a child process). A new kind implements this
+protocol and a ``from_plan(cp)`` constructor, and adds that constructor to
+:data:`cosim.master.KINDS` under its ``ComponentPlan.kind``.
 
 Life of a component in a run, in this order:
 
@@ -26,7 +27,9 @@ Life of a component in a run, in this order:
 6. ``stepper()`` once, then ``step(t, dt)`` per due tick: advance from ``t`` by ``dt`` (both in
    seconds, ``t = k * h``), inputs from ``u`` (or the bound view), outputs into ``y``. A failure
    raises an ExocosimError (FMUError, BlockError) with the component and the time; the master
-   keeps every complete tick.
+   keeps every complete tick. A component that asks to stop raises
+   :class:`~cosim.errors.Terminated` with the time it reached (its outputs are those there):
+   the run ends complete.
 7. ``set_value(name, value)`` between ticks: an event sets an input or a tunable parameter
    (the plan has checked the name, the variability and the value).
 8. ``close()``: free everything; safe to call twice and after a failure.

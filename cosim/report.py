@@ -61,6 +61,8 @@ def write_report(result: RunResult, plan: Plan, out_dir: Path) -> Path:
     if scn.description:
         lines += [scn.description.strip(), ""]
     status = "complete" if result.complete else f"INCOMPLETE ({result.error})"
+    if result.complete and result.reason:
+        status = f"complete, {result.reason}"
     lines += [
         "| run | |", "|---|---|",
         f"| status | {status} |",

@@ -105,3 +105,5 @@ def test_cli_exits_0_with_the_reason_and_run_record(c_fmu, tmp_path, capsys):
     record = json.loads((folder / "run.json").read_text())
     assert record["complete"] is True and record["terminated"].startswith("terminated by s")
     assert record["stopped_at_s"] == pytest.approx(0.055)
+    assert "| status | complete, terminated by s at t = 0.0555 s |" in (
+        folder / "report.md").read_text()
