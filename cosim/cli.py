@@ -2,7 +2,7 @@
 functions and turn exceptions into messages and exit codes.
 
 Exit codes: 0 success (also when an FMU asked to stop: the run is complete up to there); 1 the
-run stopped early (FMU or block error; results kept); 2 bad
+run stopped early or a component failed while starting (FMU or block error); 2 bad
 input (scenario, FMU file, arguments); 130 interrupted by Ctrl-C (results kept).
 """
 
@@ -77,8 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    from .errors import BlockError, FMUError
+
     try:
         return _COMMANDS[args.command](args)
+    except (FMUError, BlockError) as exc:  # the scenario was fine; a component failed
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except ExocosimError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -98,3 +98,13 @@ def test_all_problems_of_a_scenario_at_once(c_fmu, tmp_path, capsys):
     assert "3 problems" in err
     assert "[components.a.fmu]" in err and "[components.b.parameters.p_i8]" in err
     assert "[components.b.parameters.p_enum]" in err
+
+
+def test_an_fmu_failing_at_initialization_exits_1_not_2(c_fmu, tmp_path, capsys):
+    """A valid scenario whose FMU fails while starting (its initial UInt64 output is beyond
+    what a float64 signal carries): a component failure (exit 1), not a bad scenario (2)."""
+    scn = tmp_path / "s.yaml"
+    scn.write_text(f"name: s\nduration: 10 ms\ncomponents:\n  t:\n    fmu: {c_fmu('types', '3.0')}"
+                   "\n    parameters: {u_uint64: 1152921504606846976}\n")
+    assert main(["run", str(scn), "--out", str(tmp_path / "out"), "--no-progress"]) == 1
+    assert "component 't': fmi3GetUInt64 returned Error at t = 0 s" in capsys.readouterr().err
