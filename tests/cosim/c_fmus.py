@@ -133,6 +133,7 @@ MODELS = {m.name: m for m in [
         V("e", "Float64", "parameter", "tunable", 0.7, "exact", min=0.0, max=1.0),
         V("t_kick", "Float64", "parameter", "fixed", 1.5, "exact", unit="s"),
         V("kick", "Float64", "parameter", "fixed", 4.0, "exact", unit="m/s"),
+        V("early_at_events", "Boolean", "parameter", "fixed", False, "exact"),
         V("h", "Float64", "output", "continuous", 1.0, "exact", unit="m", deps=()),
         V("der_h", "Float64", "local", "continuous", None, "calculated", derivative="h"),
         V("v", "Float64", "output", "continuous", 0.0, "exact", unit="m/s", deps=()),

@@ -107,3 +107,26 @@ def test_cli_exits_0_with_the_reason_and_run_record(c_fmu, tmp_path, capsys):
     assert record["stopped_at_s"] == pytest.approx(0.055)
     assert "| status | complete, terminated by s at t = 0.0555 s |" in (
         folder / "report.md").read_text()
+
+
+def test_fmi3_early_return_without_stop_is_finished_by_stepping_on(c_fmu):
+    """The bouncer returns early from fmi3DoStep at every bounce and at the kick; the master
+    steps on from where it got, so the signals equal those of the same FMU without early
+    returns (its integrator restarts at an event either way)."""
+    path = str(c_fmu("bouncer", "3.0"))
+
+    def run(early):
+        return exocosim.simulate({"name": "b", "duration": 2.0, "components": {
+            "ball": {"fmu": path, "parameters": {"early_at_events": early}}},
+            "record": ["ball.h", "ball.v", "ball.bounces"]}, progress=False)
+
+    plain, early = run(False), run(True)
+    assert early.complete and early.reason is None
+    assert plain.signals["ball.bounces"].iloc[-1] >= 3
+    np.testing.assert_array_equal(early.signals.to_numpy(), plain.signals.to_numpy())
+    ref = simulate_fmu(path, stop_time=2.0, output_interval=0.001, early_return_allowed=True,
+                       start_values={"early_at_events": True})
+    on_grid = np.isclose(ref["time"] / 0.001, np.round(ref["time"] / 0.001), atol=1e-6)
+    assert on_grid.sum() < len(ref)  # fmpy records the early returns between grid points
+    np.testing.assert_allclose(early.signals["ball.h"].to_numpy(), ref["h"][on_grid],
+                               rtol=0, atol=1e-12)

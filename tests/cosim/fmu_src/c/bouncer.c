@@ -1,6 +1,7 @@
 /* Test FMU "bouncer": a bouncing ball, h' = v, v' = -g; state event at h = 0 (v -> -e v,
  * counted in bounces); time event at t_kick (v += kick). CS integrates by forward Euler at
- * 1e-4 s with the same events. */
+ * 1e-4 s with the same events; with early_at_events (FMI 3), doStep returns early at each
+ * event. */
 #include "bouncer_vars.h"
 
 void model_calc(Inst *in) {
@@ -17,6 +18,7 @@ void model_dx(Inst *in, double *dx) { dx[0] = F64(v); dx[1] = -F64(g); }
 void model_z(Inst *in, double *z) { z[0] = F64(h); }
 
 void model_event(Inst *in, bool time_event) {
+    in->early_request = VAL(early_at_events).b && in->mode == MODE_STEP;
     if (time_event) F64(v) += F64(kick);
     if (F64(h) <= 0.0 && F64(v) < 0.0) {
         F64(h) = 0.0;

@@ -49,7 +49,7 @@ typedef struct Inst {
     bool has_next_event;
     double next_event;
     bool terminate;
-    bool event_pending;   /* a state event found by the CS integrator */
+    bool early_request;   /* the model asks CS to return early after this event (FMI 3) */
     double z_prev[TF_MAX_Z];
     double last_successful;
     const char *name;
@@ -76,7 +76,8 @@ void core_logf(Inst *in, int status, const char *fmt, ...);
 int core_me_array(Inst *in, char op, double *values, size_t n);
 /* event mode of ME and the internal events of CS: returns 0 */
 void core_event_update(Inst *in);
-/* CS: integrate from in->time to t_end; returns 0 OK, 1 terminated (last_successful set) */
+/* CS: integrate from in->time to t_end; returns 0 OK, 1 terminated, 2 returned early at an
+ * event (only if early return is allowed); last_successful is set */
 int core_do_step(Inst *in, double t_end);
 
 /* the model (one .c per FMU) */

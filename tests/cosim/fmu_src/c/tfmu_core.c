@@ -265,6 +265,13 @@ int core_do_step(Inst *in, double t_end) {
             in->last_successful = in->time;
             return 1;
         }
+        if (in->early_request) {
+            in->early_request = false;
+            if (in->early_allowed && in->time < t_end - tol(t_end)) {
+                in->last_successful = in->time;
+                return 2;
+            }
+        }
     }
     in->time = t_end;
     in->last_successful = t_end;

@@ -199,7 +199,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
                   t, IN->time);
         return fmi2Error;
     }
-    if (core_do_step(IN, t + h)) {
+    if (core_do_step(IN, t + h) == 1) {
         ((I2 *)c)->terminated = 1;
         return fmi2Discard; /* with fmi2Terminated = true (section 4.2.3) */
     }

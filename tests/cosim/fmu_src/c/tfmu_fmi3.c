@@ -356,7 +356,10 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
                   t, IN->time);
         return fmi3Error;
     }
-    if (core_do_step(IN, t + h)) {
+    int r = core_do_step(IN, t + h);
+    if (r == 2) {
+        *earlyReturn = true; /* at an internal event, not stopping (section 4.2.1) */
+    } else if (r == 1) {
         ((I3 *)c)->terminated = 1;
         *terminateSimulation = true;
         /* stopped inside the step: say where if allowed, else hold to the step's end */
