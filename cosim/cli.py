@@ -1,7 +1,8 @@
 """``exocosim`` command line: run, validate, inspect, build-fmus. Thin: handlers call library
 functions and turn exceptions into messages and exit codes.
 
-Exit codes: 0 success; 1 the run stopped early (FMU or block error; results kept); 2 bad
+Exit codes: 0 success (also when an FMU asked to stop: the run is complete up to there); 1 the
+run stopped early or a component failed while starting (FMU or block error); 2 bad
 input (scenario, FMU file, arguments); 130 interrupted by Ctrl-C (results kept).
 """
 
@@ -76,8 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    from .errors import BlockError, FMUError
+
     try:
         return _COMMANDS[args.command](args)
+    except (FMUError, BlockError) as exc:  # the scenario was fine; a component failed
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except ExocosimError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -109,6 +115,8 @@ def _run(args: argparse.Namespace) -> int:
     report = out.folder / "report.md"
     if report.exists():
         print(f"report:  {report}")
+    if res.reason:
+        print(f"stopped early: {res.reason} (the run is complete up to there)")
     if res.complete:
         return 0
     print(f"error: run incomplete, stopped at t = {res.stopped_at:g} s: {res.error}",
@@ -143,18 +151,31 @@ def _fmu_arg(text: str) -> Path:
 
 
 def _inspect(args: argparse.Namespace) -> int:
+    from .errors import FMUFileError
     from .fmu import FMUInfo
 
     info = FMUInfo.read(_fmu_arg(args.fmu))
     print(f"{info.model_name}  FMI {info.fmi_version}  ({info.generation_tool})")
     if info.description:
         print(info.description)
-    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<8} {'unit':<10} start")
-    order = {"input": 0, "output": 1, "parameter": 2}
-    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 3), v.vr,
+    names = {"cs": "co-simulation", "me": "model exchange"}
+    print(f"interfaces: {', '.join(names[k] for k in info.identifiers)}; binaries: "
+          f"{', '.join(info.platforms) or 'none'}{'; C sources' if info.has_sources else ''}")
+    for kind in info.identifiers:
+        try:
+            info.check_runnable(kind)
+        except FMUFileError as exc:
+            print(f"cannot run here: {exc}")
+            break
+    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<11} {'unit':<10} start")
+    order = {"input": 0, "output": 1, "structuralParameter": 2, "parameter": 3}
+    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 4), v.vr,
                                                             v.index)):
-        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<8} "
+        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<11} "
               f"{v.unit or '':<10} {'' if v.start is None else v.start}")
+    for name, (shape, dims) in info.array_shapes.items():
+        print(f"array {name}[{','.join(dims)}] = {'x'.join(map(str, shape))} elements "
+              f"{name}[{','.join('1' for _ in shape)}]..{name}[{','.join(map(str, shape))}]")
     return 0
 
 
