@@ -1,9 +1,10 @@
 """``exocosim`` command line: run, validate, inspect, build-fmus. Thin: handlers call library
 functions and turn exceptions into messages and exit codes.
 
-Exit codes: 0 success; 1 the run stopped early (FMU or block error, NaN, timeout, a component
-that hung, a write error; results kept); 2 bad input (scenario, FMU file, arguments, output
-folder); 130 interrupted by Ctrl-C, 143 by SIGTERM (results kept).
+Exit codes: 0 success (also when an FMU asked to stop: the run is complete up to there); 1 the
+run stopped early or a component failed while starting (FMU or block error, NaN, timeout, a
+component that hung, a write error; results kept); 2 bad input (scenario, FMU file, arguments,
+output folder); 130 interrupted by Ctrl-C, 143 by SIGTERM (results kept).
 """
 
 from __future__ import annotations
@@ -58,9 +59,12 @@ def _parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check-plant", help="check a plant FMU against a plant contract")
     c.add_argument("fmu", help="path to a .fmu or a built-in FMU name")
-    c.add_argument("--contract", default="wrist", help="contract name (default: wrist)")
+    c.add_argument("--contract", default="wrist",
+                   help="contract name, a file in plant/contracts/ (default: wrist; also arm)")
     c.add_argument("--map", action="append", default=[], metavar="CONTRACT=FMU_NAME",
                    help="the FMU's name for a contract port (repeatable)")
+    c.add_argument("--size", action="append", default=[], metavar="NAME=N",
+                   help="a named size of the contract, e.g. n=5 active joints (repeatable)")
 
     k = sub.add_parser("compare", help="several run folders side by side (a sweep folder "
                        "stands for its variants): the parameters that differ, then the metrics")
@@ -102,8 +106,14 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    from .errors import BlockError, ComponentError, FMUError
+
     try:
         return _COMMANDS[args.command](args)
+    except (FMUError, BlockError, ComponentError) as exc:  # the scenario was fine; a
+        # component failed
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except ExocosimError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -116,11 +126,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .api import run
+    from .api import run, run_study
+    from .scenario import load_scenario
 
     overrides = list(args.overrides)
     if args.jacobi:
         overrides.append("master.algorithm=jacobi")
+    if load_scenario(args.scenario, overrides)[0].study is not None:
+        res = run_study(args.scenario, overrides, out=args.out,
+                        progress=not args.no_progress and None)
+        print(f"results: {res.folder}")
+        for line in res.summary:
+            print(line)
+        return 0 if res.complete else 1
     from .interrupts import EXIT_CODES
 
     out = run(args.scenario, overrides, out=args.out, progress=not args.no_progress and None,
@@ -134,6 +152,8 @@ def _run(args: argparse.Namespace) -> int:
     report = out.folder / "report.md"
     if report.exists():
         print(f"report:  {report}")
+    if res.reason:
+        print(f"stopped early: {res.reason} (the run is complete up to there)")
     if res.complete:
         return 0
     print(f"error: run incomplete, stopped at t = {res.stopped_at:g} s: {res.error}",
@@ -170,18 +190,31 @@ def _fmu_arg(text: str) -> Path:
 
 
 def _inspect(args: argparse.Namespace) -> int:
+    from .errors import FMUFileError
     from .fmu import FMUInfo
 
     info = FMUInfo.read(_fmu_arg(args.fmu))
     print(f"{info.model_name}  FMI {info.fmi_version}  ({info.generation_tool})")
     if info.description:
         print(info.description)
-    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<8} {'unit':<10} start")
-    order = {"input": 0, "output": 1, "parameter": 2}
-    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 3), v.vr,
+    names = {"cs": "co-simulation", "me": "model exchange"}
+    print(f"interfaces: {', '.join(names[k] for k in info.identifiers)}; binaries: "
+          f"{', '.join(info.platforms) or 'none'}{'; C sources' if info.has_sources else ''}")
+    for kind in info.identifiers:
+        try:
+            info.check_runnable(kind)
+        except FMUFileError as exc:
+            print(f"cannot run here: {exc}")
+            break
+    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<11} {'unit':<10} start")
+    order = {"input": 0, "output": 1, "structuralParameter": 2, "parameter": 3}
+    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 4), v.vr,
                                                             v.index)):
-        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<8} "
+        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<11} "
               f"{v.unit or '':<10} {'' if v.start is None else v.start}")
+    for name, (shape, dims) in info.array_shapes.items():
+        print(f"array {name}[{','.join(dims)}] = {'x'.join(map(str, shape))} elements "
+              f"{name}[{','.join('1' for _ in shape)}]..{name}[{','.join(map(str, shape))}]")
     return 0
 
 
@@ -203,20 +236,27 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _check_plant(args: argparse.Namespace) -> int:
-    from .contract import CONTRACTS, check_plant
+    from .contract import check_plant, contracts
 
-    if args.contract not in CONTRACTS:
-        print(f"error: no contract '{args.contract}'; contracts: {', '.join(CONTRACTS)}",
+    if args.contract not in contracts():
+        print(f"error: no contract '{args.contract}'; contracts: {', '.join(contracts())}",
               file=sys.stderr)
         return 2
-    mapping = {}
+    mapping, sizes = {}, {}
     for item in args.map:
         key, sep, val = item.partition("=")
         if not sep:
             print(f"error: --map expects CONTRACT=FMU_NAME, found {item!r}", file=sys.stderr)
             return 2
         mapping[key] = val
-    report = check_plant(_fmu_arg(args.fmu), args.contract, mapping)
+    for item in args.size:
+        key, sep, val = item.partition("=")
+        if not sep or not val.isdigit():
+            print(f"error: --size expects NAME=N with an integer N, found {item!r}",
+                  file=sys.stderr)
+            return 2
+        sizes[key] = int(val)
+    report = check_plant(_fmu_arg(args.fmu), args.contract, mapping, sizes=sizes)
     print(report.render())
     return 0 if report.passed else 1
 

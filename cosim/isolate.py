@@ -16,7 +16,8 @@ What the parent does when the child misbehaves:
   SIGTERM or the run's timeout: the child is killed and the step raises, naming the call and
   the time (``error_kind`` ``interrupted``/``terminated`` when a stop was asked for);
 * the child raises an ExocosimError (an FMU status, a block error): it is raised again here
-  with the same message.
+  with the same message; an FMU that asks to stop (:class:`~cosim.errors.Terminated`) stops
+  the run as it would in the master's process.
 
 The child ignores Ctrl-C (the terminal sends it to the whole process group; the master stops
 at the tick boundary and then closes the child) and is killed by the kernel if the master
@@ -43,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from . import interrupts
-from .errors import ExocosimError
+from .errors import ComponentError, Terminated
 
 #: how long the child may take to start and build its component
 START_TIMEOUT_S = 120.0
@@ -51,13 +52,13 @@ START_TIMEOUT_S = 120.0
 POLL_MS = 100
 
 # message kinds (one byte) and the framing of the setup messages
-SETUP, CONNECT, INIT, STEP, SET, CLOSE = b"P", b"C", b"I", b"S", b"V", b"X"
+SETUP, CONNECT, SELECT, INIT, STEP, SET, CLOSE = b"P", b"C", b"O", b"I", b"S", b"V", b"X"
 OK, ERR = b"K", b"E"
 _LEN = struct.Struct("<I")
 _TIME = struct.Struct("<dd")
 
 
-class IsolatedComponentError(ExocosimError, RuntimeError):
+class IsolatedComponentError(ComponentError):
     """The child process of an isolated component crashed, hung or failed."""
 
     def __init__(self, message: str, kind: str | None = None):
@@ -213,6 +214,9 @@ class IsolatedComponent:
 
     def _raise_child_error(self, payload: bytes) -> None:
         info = pickle.loads(payload)
+        if "terminated" in info:  # the FMU asked to stop: its outputs are those there
+            self.y[:] = info["y"]
+            raise Terminated(*info["terminated"])
         raise IsolatedComponentError(info["message"], info.get("kind"))
 
     def _kill(self) -> None:
@@ -229,6 +233,10 @@ class IsolatedComponent:
         self.u = np.array(info["u"], dtype=float)
         self._step_in = bytearray(_TIME.size + 8 * len(self.u))
         return list(self.input_names)
+
+    def select_outputs(self, names: list[str]) -> None:
+        send_msg(self.sock, SELECT, pickle.dumps(names))
+        self._reply_obj("select_outputs")
 
     def bind_outputs(self, view: np.ndarray) -> None:
         view[:] = self.y

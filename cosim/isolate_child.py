@@ -63,7 +63,21 @@ def _make(cp: Any) -> Any:
 
 
 def serve(sock: socket.socket) -> None:
-    from .isolate import _LEN, _TIME, CLOSE, CONNECT, ERR, INIT, OK, SET, SETUP, STEP, recv_exact
+    from .errors import Terminated
+    from .isolate import (
+        _LEN,
+        _TIME,
+        CLOSE,
+        CONNECT,
+        ERR,
+        INIT,
+        OK,
+        SELECT,
+        SET,
+        SETUP,
+        STEP,
+        recv_exact,
+    )
 
     comp = None
     step = None
@@ -78,7 +92,10 @@ def serve(sock: socket.socket) -> None:
         from .errors import ExocosimError
 
         msg = str(exc) if isinstance(exc, ExocosimError) else f"{type(exc).__name__}: {exc}"
-        reply(ERR, pickle.dumps({"message": msg, "type": type(exc).__name__}))
+        info = {"message": msg, "type": type(exc).__name__}
+        if isinstance(exc, Terminated):
+            info.update(terminated=(exc.component, exc.time, exc.target), y=comp.y.tolist())
+        reply(ERR, pickle.dumps(info))
 
     while True:
         head = recv_exact(sock, 1 + _LEN.size)
@@ -113,6 +130,9 @@ def serve(sock: socket.socket) -> None:
                 u_view = comp.u
                 buf = bytearray(_TIME.size + 8 * n_in)
                 out = {"order": list(order), "u": comp.u.tolist()}
+            elif kind == SELECT:
+                comp.select_outputs(pickle.loads(payload))
+                out = None
             elif kind == INIT:
                 comp.u[:] = np.frombuffer(payload, dtype="<f8")
                 comp.initialize()

@@ -19,7 +19,11 @@ it directly) and runs the tick loop. Per tick ``k`` (time ``t = k * h``):
    start of the next tick, so an interrupt never lands inside a component.
 
 A run stopped early keeps every row up to the last complete tick and is marked incomplete;
-:class:`RunResult` carries where and why.
+:class:`RunResult` carries where and why. An FMU that asks to stop
+(:class:`~cosim.errors.Terminated`) ends the run complete, with the reason
+``terminated by <component> at t = ...``: if it reached the end of its step, the tick is
+finished (the components after it step) and recorded; if it stopped inside the step, the rows
+end at the tick before.
 """
 
 from __future__ import annotations
@@ -37,9 +41,10 @@ import pandas as pd
 
 from .blocks import BlockComponent
 from .component import Component
-from .errors import ExocosimError
+from .errors import ComponentError, ExocosimError, Terminated
 from .fmu import FMUComponent
 from .interrupts import Stop
+from .me import MEComponent
 from .plan import ComponentPlan, Plan
 from .recorder import Layout, MemorySink, Recorder, Sink, frame
 
@@ -58,6 +63,7 @@ def _isolated(cp: ComponentPlan) -> Component:
 #: "isolated" runs any other kind in a child process (a component with ``isolate: true``)
 KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
     "fmu": FMUComponent.from_plan,
+    "me": MEComponent.from_plan,
     "block": BlockComponent.from_plan,
     "isolated": _isolated,
 }
@@ -65,10 +71,6 @@ KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
 
 class NonFiniteError(ExocosimError, ArithmeticError):
     """A component produced NaN or inf (the run stops unless the component allows it)."""
-
-
-class ComponentError(ExocosimError, RuntimeError):
-    """A component could not be instantiated (an FMU's binary does not load, ...)."""
 
 
 @dataclass
@@ -88,6 +90,8 @@ class RunResult:
     rates_hz: dict[str, float]
     info: dict[str, Any] = field(default_factory=dict)
     folder: Path | None = None
+    #: why a complete run ended before its duration (an FMU asked to stop), else None
+    reason: str | None = None
 
     @property
     def signals(self) -> pd.DataFrame:
@@ -196,8 +200,11 @@ class Master:
         self.S[n:] = consts
         self.S_prev = self.S.copy()
         self.n_signals = n
+        used = {(c.src, c.src_var) for c in plan.connections} | {
+            (c, v) for c, v, _ in plan.record}
         for name in plan.order:
             comp = self.components[name]
+            comp.select_outputs([o for o in comp.output_names if (name, o) in used])
             a = slots[(name, comp.output_names[0])] if comp.output_names else 0
             comp.bind_outputs(self.S[a:a + len(comp.output_names)])
         self.gathers = gathers
@@ -266,7 +273,7 @@ class Master:
         events = plan.events
         n_ev, ev_i = len(events), 0
         bar = _progress(progress, n, plan.scenario.name)
-        error = kind = None
+        error = kind = reason = None
         flag, where = stop.flag, stop.where
         k = done = 0
         perf = time.perf_counter_ns
@@ -325,6 +332,16 @@ class Master:
                 done = n
         except KeyboardInterrupt:
             error, kind, done = f"interrupted by the user at t = {k * h:.6g} s", "interrupted", k
+        except Terminated as exc:  # an FMU asked to stop: complete, up to where it got
+            reason, done = str(exc), k
+            if exc.step_complete and self._complete_tick(k, exc.component, entries, read):
+                if chunk:  # the tick is whole: record its row as the loop would
+                    s_take(rec_idx, out=buf[j])
+                    if j + 1 == chunk:
+                        rec.flush(0, j + 1)
+                else:
+                    rec.tick(S, k + 1)
+                done = k + 1
         except ExocosimError as exc:  # FMUError, BlockError, an event's value refused, a write
             bad = self._nonfinite(k)
             error, kind, done = str(exc), getattr(exc, "kind", None) or type(exc).__name__, k
@@ -341,7 +358,32 @@ class Master:
         steps = [-(-done // e[0]) for e in entries]  # ceil: steps each component made
         busy_s = [b * 1e-9 * (s / c if c else 0.0) for b, s, c in zip(busy, steps, timed)]
         signals = frame(rec.layout, sink.arrays()) if memory else None
-        return self._result(signals, done, error, kind, wall, busy_s)
+        res = self._result(signals, done, error, kind, wall, busy_s)
+        if reason is not None:
+            res.reason, res.stopped_at = reason, res.simulated_s
+            log.info("%s", reason)
+        return res
+
+    def _complete_tick(self, k: int, stopped: str, entries: list, read: np.ndarray) -> bool:
+        """Step the components after ``stopped`` that are due at tick ``k``, so that the tick
+        in which ``stopped`` reached the end of its step and asked to stop is whole. False if
+        one of them cannot finish it."""
+        t = k * self.plan.h
+        start = self.plan.order.index(stopped) + 1
+        for period, gather, src, u, scale, offset, step, dt, _ in entries[start:]:
+            if k % period:
+                continue
+            if gather:
+                _gather(read, src, u, scale, offset)
+            try:
+                step(t, dt)
+            except Terminated as exc:
+                if not exc.step_complete:
+                    return False
+            except ExocosimError as exc:
+                log.warning("finishing the last tick after %s stopped: %s", stopped, exc)
+                return False
+        return True
 
     def _nonfinite(self, k: int) -> str | None:
         """The first non-finite checked output in execution order after tick ``k``, named."""

@@ -56,15 +56,15 @@ class Layout:
     @classmethod
     def of(cls, plan: Any) -> Layout:
         every = getattr(plan, "record_every", {}) or {}
+        typed = plan.record_dtypes  # Integer, Enumeration, Boolean columns keep their type
         by_rate: dict[int, list[str]] = {}
         units, rates, dtypes = {}, {}, {}
         for comp, var, full in plan.record:
             by_rate.setdefault(every.get(full, 1), []).append(full)
             cp = plan.components[comp]
-            v = cp.variables[var]
-            units[full] = v.unit
+            units[full] = cp.variables[var].unit
             rates[full] = 1.0 / (cp.period_ticks * plan.h)
-            dtypes[full] = _DTYPES.get(v.type, "float64")
+            dtypes[full] = typed.get(full, "float64")
         groups = tuple(Group(m, tuple(cols)) for m, cols in sorted(by_rate.items())) or (
             Group(1, ()),)
         return cls(plan.h, groups, units, rates, dtypes)
@@ -75,9 +75,6 @@ class Layout:
     def bytes_per_run(self, ticks: int) -> int:
         """Bytes of the raw log of a complete run (time column included)."""
         return sum(g.rows(ticks) * (len(g.columns) + 1) * 8 for g in self.groups)
-
-
-_DTYPES = {"Integer": "int64", "Boolean": "bool"}
 
 
 class Sink(Protocol):
@@ -229,6 +226,10 @@ def frame(layout: Layout, arrays: list[np.ndarray]) -> Any:
         df = frames[0]
         for other in frames[1:]:
             df = df.join(other, how="outer")
+    typed = {c: d for c, d in layout.dtypes.items() if d != "float64" and c in df.columns
+             and len(frames) == 1}
+    if typed:  # one rate: Integer, Enumeration and Boolean columns keep their type
+        df = df.astype(typed)
     df.attrs["units"] = dict(layout.units)
     df.attrs["rates_hz"] = dict(layout.rates_hz)
     df.attrs["every_s"] = layout.every_s()

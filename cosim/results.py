@@ -232,6 +232,7 @@ class RunFolder:
             "stopped_at_s": result.stopped_at,
             "error": result.error,
             "error_kind": result.error_kind,
+            "terminated": result.reason,
             "notes": self.notes,
             "simulated_s": result.simulated_s,
             "wall_time_s": result.wall_time_s,

@@ -69,6 +69,12 @@ class ComponentSpec(_Strict):
     parameters: dict[str, Any] = Field(default_factory=dict)
     seed: int | None = Field(None, description="overrides the seed derived from the scenario")
     logging: bool = Field(False, description="switch on the FMU's debug logging")
+    interface: Literal["auto", "co-simulation", "model-exchange"] = Field(
+        "auto", description="which interface of the FMU runs; auto: co-simulation if the FMU "
+        "has it, else model exchange")
+    tolerance: float | None = Field(None, gt=0, lt=1, description="model exchange: relative "
+                                    "tolerance of the integrator (default: the FMU's default "
+                                    "experiment, else 1e-6)")
     isolate: bool = Field(False, description="run the component in a child process, so that "
                           "a crash or a hang ends the run with a message, not the master")
     allow_nonfinite: bool = Field(False, description="let the component output NaN or inf "
@@ -172,6 +178,13 @@ class ReportSpec(_Strict):
     title: str | None = None
 
 
+class StudySpec(_Strict):
+    """A study over this scenario (cosim/study.py): its class path and parameters."""
+
+    kind: str = Field(description="class path of a cosim.study.Study subclass")
+    parameters: dict[str, Any] = Field(default_factory=dict)
+
+
 class Scenario(_Strict):
     """The typed scenario. Build it with :func:`load_scenario`; never from raw dicts."""
 
@@ -189,6 +202,8 @@ class Scenario(_Strict):
     master: MasterSpec = Field(default_factory=MasterSpec)
     metrics: list[MetricSpec] = Field(default_factory=list)
     report: ReportSpec = Field(default_factory=ReportSpec)
+    #: a study that runs this scenario as its episode (``exocosim run`` runs the study)
+    study: StudySpec | None = None
 
     @field_validator("name")
     @classmethod

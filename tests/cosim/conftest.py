@@ -33,6 +33,30 @@ def blocks_file() -> str:
 
 
 @pytest.fixture(scope="session")
+def c_fmu(tmp_path_factory):
+    """``c_fmu(name, version)``: path of a test C FMU of tests/cosim/c_fmus.py, built once per
+    session into pytest's temporary folder."""
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location("exocosim_test_c_fmus",
+                                                  Path(__file__).parent / "c_fmus.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    build = module.build
+    dest = tmp_path_factory.mktemp("c_fmus")
+    built: dict[tuple[str, str], Path] = {}
+
+    def get(name: str, version: str) -> Path:
+        if (name, version) not in built:
+            built[(name, version)] = build(name, version, dest)
+        return built[(name, version)]
+
+    return get
+
+
+@pytest.fixture(scope="session")
 def faulty(tmp_path_factory) -> dict:
     """FMUs that fail on purpose: 'c' (C, see fmu_src/faulty.c; its modes by name in
     'modes'), 'corrupt' and 'foreign' (broken copies of it), 'py' (pythonfmu,

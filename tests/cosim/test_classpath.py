@@ -7,12 +7,12 @@ import pytest
 
 from cosim.block import Block
 from cosim.classpath import ClassPathError, resolve_class, split
-from plant.wrist_model import WristModel
+from plant.wrist.reduced import WristModel
 
 
 def test_both_spellings_name_the_same_class():
-    assert resolve_class("plant.wrist_model.WristModel") is WristModel
-    assert resolve_class("plant.wrist_model:WristModel") is WristModel
+    assert resolve_class("plant.wrist.reduced.WristModel") is WristModel
+    assert resolve_class("plant.wrist.reduced:WristModel") is WristModel
     assert split("controllers.ekf.EKFKinematics") == ("controllers.ekf", "EKFKinematics")
     assert split("mylab.blocks:Gain") == ("mylab.blocks", "Gain")
     assert split("../lab/gain.py:Gain") == ("../lab/gain.py", "Gain")
@@ -22,11 +22,11 @@ def test_both_spellings_name_the_same_class():
     ("os.path.join", r"must point into this project's packages .* write 'os.path:join'"),
     ("os.system('x')", "is not a class path"),
     ("WristModel", "is not a class path"),
-    ("plant.wrist_model:", "is not a class path"),
+    ("plant.wrist.reduced:", "is not a class path"),
     ("plant.nothing.X", r"cannot import module 'plant.nothing'"),
-    ("plant.wrist_model.WristModle", r"has no class 'WristModle'; did you mean WristModel"),
-    ("plant.wrist_model.PARAMETER_NAMES", "is a tuple, not a class"),
-    ("plant.wrist_model.math", "is a module, not a class"),
+    ("plant.wrist.reduced.WristModle", r"has no class 'WristModle'; did you mean WristModel"),
+    ("plant.wrist.reduced.PARAMETER_NAMES", "is a tuple, not a class"),
+    ("plant.wrist.reduced.math", "is a module, not a class"),
 ])
 def test_bad_class_paths_say_what_is_wrong(spec, match):
     with pytest.raises(ClassPathError, match=match):

@@ -116,19 +116,21 @@ def run_cli(tmp_path, components, *extra):
                           text=True, timeout=300)
 
 
-@pytest.mark.parametrize("which, words", [
-    ("corrupt", ["could not be instantiated: its binary does not load",
-                 "binaries/linux64/faulty.so: wrong ELF class"]),
-    ("foreign", ["could not be instantiated: it has no binary for this platform (linux64); "
-                 "it has binaries for: win64"]),
-])
-def test_an_fmu_whose_binary_does_not_load_gets_a_message(tmp_path, faulty, which, words):
-    r = run_cli(tmp_path, {"x": {"fmu": str(faulty[which])}})
-    assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert "component 'x'" in r.stderr and str(faulty[which]) in r.stderr
-    for w in words:
-        assert w in r.stderr
+def test_an_fmu_whose_binary_does_not_load_gets_a_message(tmp_path, faulty):
+    r = run_cli(tmp_path, {"x": {"fmu": str(faulty["corrupt"])}})
+    assert r.returncode == 1 and "Traceback" not in r.stderr  # the scenario was fine
+    assert (f"component 'x' (FMU {faulty['corrupt']}) could not be instantiated: its binary "
+            "does not load") in r.stderr
+    assert "binaries/linux64/faulty.so: wrong ELF class" in r.stderr
+    assert "exocosim-" not in r.stderr  # no temporary path in the message
     assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())
+
+
+def test_an_fmu_without_a_binary_for_this_platform_is_found_at_validate(tmp_path, faulty):
+    r = run_cli(tmp_path, {"x": {"fmu": str(faulty["foreign"])}})
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "[components.x.fmu]" in r.stderr and "no binary for this platform (linux64)" in (
+        r.stderr) and "binaries for: win64" in r.stderr
 
 
 @pytest.mark.parametrize("exc", ["AttributeError('no attribute k')",
@@ -143,7 +145,7 @@ def test_a_block_whose_setup_raises_gets_a_message(tmp_path, exc):
         "    def setup(self):\n"
         f"        raise {exc}\n")
     r = run_cli(tmp_path, {"b": {"block": f"{tmp_path / 'b.py'}:B"}})
-    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.returncode == 1 and "Traceback" not in r.stderr  # a component failed
     name = exc.split("(")[0]
     assert f"block 'b' (B): setup failed: {name}" in r.stderr
 
