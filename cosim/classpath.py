@@ -9,7 +9,9 @@ Two spellings, both here and nowhere else:
 * ``module:Class`` or ``path/to/file.py:Class`` — any module or file the scenario names
   explicitly (a lab's own code), e.g. ``mylab.blocks:Gain``. A relative file path is taken
   from ``base_dir`` (the scenario file's folder for ``block:``; the current folder
-  otherwise).
+  otherwise). A module is imported as Python would (installed packages, ``PYTHONPATH``);
+  one that is not found there but sits in ``base_dir`` (``mylab/`` or ``mylab.py`` next to
+  the scenario) is imported from there, with no ``PYTHONPATH`` to set.
 
 Nothing is evaluated: the module is imported with :func:`importlib.import_module` (or loaded
 from the file), the class looked up with :func:`getattr`. Errors are
@@ -68,7 +70,7 @@ def resolve_class(spec: str, *, base: type | None = None, base_dir: Path | None 
     subclass of ``base``."""
     module_name, cls_name = split(spec)
     module = (_load_file(module_name, base_dir) if module_name.endswith(".py")
-              else _import(module_name, spec))
+              else _import(module_name, spec, base_dir))
     cls = getattr(module, cls_name, None)
     if cls is None:
         names = [n for n, v in vars(module).items() if isinstance(v, type)
@@ -88,7 +90,24 @@ def resolve_class(spec: str, *, base: type | None = None, base_dir: Path | None 
     return cls
 
 
-def _import(module_name: str, spec: str):  # noqa: ANN202 - returns a module
+def _import(module_name: str, spec: str, base_dir: Path | None = None):  # noqa: ANN202
+    """The module, imported as Python would; if its top-level name is not found and
+    ``base_dir`` holds it (``base_dir/name.py`` or a package ``base_dir/name/``), from there:
+    ``base_dir`` is then added to ``sys.path`` for the rest of the process, so that the
+    module's own imports of its neighbours work too."""
+    top = module_name.split(".")[0]
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        here = base_dir is not None and exc.name == top and (
+            (base_dir / f"{top}.py").is_file() or (base_dir / top).is_dir())
+        if not here:
+            where = f"; looked on sys.path and in {base_dir}" if base_dir is not None else ""
+            raise ClassPathError(f"'{spec}': cannot import module '{module_name}' ({exc}"
+                                 f"{where})") from None
+    folder = str(Path(base_dir).resolve())
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
     try:
         return importlib.import_module(module_name)
     except ModuleNotFoundError as exc:

@@ -3,6 +3,8 @@ controller's ``model:`` accept the same spellings and fail with the same message
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from cosim.block import Block
@@ -54,3 +56,39 @@ def test_a_file_relative_to_a_folder_loads_once_and_its_errors_are_located(tmp_p
     (tmp_path / "raises.py").write_text("raise RuntimeError('at import')\n")
     with pytest.raises(ClassPathError, match=r"raised RuntimeError: at import"):
         resolve_class("raises.py:X", base_dir=tmp_path)
+
+
+def test_module_class_next_to_the_scenario_needs_no_pythonpath(tmp_path):
+    """Issue 13, item 17: ``mylab_gain:Gain`` resolves from the scenario's folder."""
+    import subprocess
+    import sys
+
+    pkg = tmp_path / "lab" / "faults_lab_pkg"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "helpers.py").write_text("K = 3.0\n")
+    (pkg / "blocks.py").write_text(
+        "from cosim.block import Block, Output\n"
+        "from faults_lab_pkg.helpers import K\n"  # a neighbour, imported by its own name
+        "class Gain(Block):\n"
+        "    period_s = 0.001\n"
+        "    @classmethod\n"
+        "    def ports(cls, p):\n"
+        "        return [Output('y')]\n"
+        "    def step(self, t):\n"
+        "        self.outputs['y'].v[0] = K * t\n")
+    scn = tmp_path / "lab" / "s.yaml"
+    scn.write_text("name: lab\nduration: 0.01\n"
+                   "components: {g: {block: 'faults_lab_pkg.blocks:Gain'}}\n")
+    # from another folder, with no PYTHONPATH: the scenario's folder is searched
+    r = subprocess.run([sys.executable, "-c", (
+        "import exocosim, sys; r = exocosim.simulate(sys.argv[1]); "
+        "print(r.complete, r.signals['g.y'].iloc[-1])"), str(scn)],
+        cwd=tmp_path, capture_output=True, text=True,
+        env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).parents[2])})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["True", str(3.0 * (9 * 0.001))]  # the last step, t = 9 h
+    # and a module that is nowhere says where it looked
+    with pytest.raises(ClassPathError, match=r"cannot import module 'nowhere_mod' .*looked on "
+                                             rf"sys.path and in {tmp_path}"):
+        resolve_class("nowhere_mod:X", base_dir=tmp_path)

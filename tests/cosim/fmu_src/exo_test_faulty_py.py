@@ -2,7 +2,7 @@
 2 returns False, 3 outputs NaN, 4 calls os._exit(5), 5 busy-waits spin_s per step in Python
 (a slow plant, for interrupt tests), 6 refuses a non-finite input as a plant's solver would
 (returns False), 7 raises with printf conversions in the message ('%s %n', 100%). y = u + t + h
-otherwise."""
+otherwise. With EXOCOSIM_TEST_MARKER set, each instantiation appends a line to that file."""
 import math
 import os
 import time
@@ -15,6 +15,10 @@ class ExoTestFaultyPy(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        marker = os.environ.get("EXOCOSIM_TEST_MARKER")
+        if marker:
+            with open(marker, "a") as f:
+                f.write("instantiated\n")
         self.u = 0.0
         self.y = 0.0
         self.at_s = 1e300
