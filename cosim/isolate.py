@@ -250,37 +250,81 @@ class IsolatedComponent:
         self.y[:] = self._reply_obj("initialize")
 
     def stepper(self) -> Callable[[float, float], None]:
-        sock, u, msg = self.sock, self.u, self._step_in
-        head = STEP + _LEN.pack(len(msg))
-        pack_into = _TIME.pack_into
+        """One request (kind, length, t, dt, inputs) and one reply (kind, outputs) per step,
+        both in preallocated buffers, one ``sendall`` and usually one ``recv_into``; the
+        socket's receive timeout (``SO_RCVTIMEO``) wakes the wait to look at stop requests."""
+        sock, u = self.sock, self.u
         n_out = 8 * len(self.y)
+        frame = bytearray(1 + _LEN.size + _TIME.size + 8 * len(u))
+        frame[:1 + _LEN.size] = STEP + _LEN.pack(len(frame) - 1 - _LEN.size)
+        fv = memoryview(frame)
+        off = 1 + _LEN.size + _TIME.size
+        reply = bytearray(1 + n_out)
+        rv = memoryview(reply)
         y_bytes = memoryview(self.y).cast("B")
         u_bytes = memoryview(u).cast("B")
-        msg_view = memoryview(msg)
-        off = _TIME.size
-        wait = self._wait_kind
-        recv_into = sock.recv_into
-        sendall = sock.sendall
+        pack_into = _TIME.pack_into
+        recv_into, sendall = sock.recv_into, sock.sendall
+        ok = OK[0]
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                        struct.pack("ll", 0, POLL_MS * 1000))
+        waited = self._waited
 
         def step(t: float, dt: float) -> None:
             self._t = t
-            pack_into(msg, 0, t, dt)
-            msg_view[off:] = u_bytes
-            sendall(head + msg)
-            kind = wait("step")  # at most the step timeout, or the grace after a stop
-            if kind != OK:
-                if kind == ERR:
-                    (n,) = _LEN.unpack(self._read(_LEN.size, "step"))
-                    self._raise_child_error(self._read(n, "step"))
-                raise IsolatedComponentError(f"component '{self.name}': bad reply {kind!r}")
+            pack_into(frame, 1 + _LEN.size, t, dt)
+            fv[off:] = u_bytes
+            sendall(frame)
             got = 0
-            while got < n_out:
-                k = recv_into(y_bytes[got:], n_out - got)
+            start = None
+            while got < 1 + n_out:
+                try:
+                    k = recv_into(rv[got:])
+                except BlockingIOError:  # the receive timeout: a stop, or a hung child?
+                    start = waited("step", start)
+                    continue
                 if k == 0:
                     self._died("step")
                 got += k
+                if reply[0] != ok:
+                    self._step_failed(reply, got)
+            y_bytes[:] = rv[1:]
 
         return step
+
+    def _waited(self, call: str, start: float | None) -> float:
+        """Between two receive timeouts: end the child if a stop was asked for long enough
+        ago, or the step timeout passed. Returns when the wait began."""
+        now = time.monotonic()
+        start = now if start is None else start
+        stop = interrupts.current()
+        if stop is not None and stop.flag[0] and now - max(stop.requested_at, start) > (
+                stop.grace_s * 0.5):
+            self._kill()
+            raise IsolatedComponentError(
+                f"{stop.reason}: component '{self.name}' (isolated) did not return from "
+                f"{self._label(call)} within {stop.grace_s * 0.5:g} s; its process was ended",
+                stop.kind)
+        limit = stop.step_timeout_s if stop is not None else None
+        if limit is not None and now - start > limit:
+            self._kill()
+            raise IsolatedComponentError(
+                f"component '{self.name}' (isolated) did not return from {self._label(call)} "
+                f"within {limit:g} s; its process was ended", "timeout")
+        return start
+
+    def _step_failed(self, reply: bytearray, got: int) -> None:
+        """The reply to a step is an error (or a stop): read the rest of it and raise."""
+        if reply[0] != ERR[0]:
+            raise IsolatedComponentError(f"component '{self.name}': bad reply {reply[:1]!r}")
+        head = bytes(reply[1:got])
+        while len(head) < _LEN.size:
+            head += self._read(_LEN.size - len(head), "step")
+        (n,) = _LEN.unpack(head[:_LEN.size])
+        payload = head[_LEN.size:]
+        if len(payload) < n:
+            payload += self._read(n - len(payload), "step")
+        self._raise_child_error(payload)
 
     def set_value(self, name: str, value: Any) -> None:
         send_msg(self.sock, SET, pickle.dumps((name, value)))

@@ -62,95 +62,131 @@ def _make(cp: Any) -> Any:
     return KINDS[cp.kind](cp)
 
 
-def serve(sock: socket.socket) -> None:
-    from .errors import Terminated
-    from .isolate import (
-        _LEN,
-        _TIME,
-        CLOSE,
-        CONNECT,
-        ERR,
-        INIT,
-        OK,
-        SELECT,
-        SET,
-        SETUP,
-        STEP,
-        recv_exact,
-    )
+class _Server:
+    """The child's side of the protocol of :mod:`cosim.isolate`: one request in flight."""
 
-    comp = None
-    step = None
-    u_view = None
-    n_in = 0
-    buf = bytearray(_TIME.size)  # a step request: t, dt, inputs
+    def __init__(self, sock: socket.socket):
+        from .isolate import _LEN, _TIME
 
-    def reply(kind: bytes, payload: bytes = b"") -> None:
-        sock.sendall(kind + _LEN.pack(len(payload)) + payload)
+        self.sock = sock
+        self.comp: Any = None
+        self.step: Any = None
+        self.head = 1 + _LEN.size
+        self.buf = bytearray(self.head + _TIME.size)
 
-    def fail(exc: BaseException) -> None:
-        from .errors import ExocosimError
+    def reply(self, kind: bytes, payload: bytes = b"") -> None:
+        from .isolate import _LEN
+
+        self.sock.sendall(kind + _LEN.pack(len(payload)) + payload)
+
+    def fail(self, exc: BaseException) -> None:
+        from .errors import ExocosimError, Terminated
+        from .isolate import ERR
 
         msg = str(exc) if isinstance(exc, ExocosimError) else f"{type(exc).__name__}: {exc}"
         info = {"message": msg, "type": type(exc).__name__}
         if isinstance(exc, Terminated):
-            info.update(terminated=(exc.component, exc.time, exc.target), y=comp.y.tolist())
-        reply(ERR, pickle.dumps(info))
+            info.update(terminated=(exc.component, exc.time, exc.target),
+                        y=self.comp.y.tolist())
+        self.reply(ERR, pickle.dumps(info))
 
-    while True:
-        head = recv_exact(sock, 1 + _LEN.size)
-        if head is None:
-            break
-        kind, (n,) = head[:1], _LEN.unpack(head[1:])
-        if kind == STEP:
-            recv_exact(sock, n, into=memoryview(buf)[:n])
-            t, dt = _TIME.unpack_from(buf, 0)
-            u_view[:] = np.frombuffer(buf, dtype="<f8", count=n_in, offset=_TIME.size)
-            try:
-                step(t, dt)
-            except Exception as exc:  # noqa: BLE001 - sent to the parent, which raises it
-                fail(exc)
+    def receive(self) -> tuple[bytes, int, int] | None:
+        """The next request into ``buf``: (kind, payload length, bytes read so far)."""
+        from .isolate import _LEN
+
+        view = memoryview(self.buf)
+        got = self.sock.recv_into(view)
+        while 0 < got < self.head:
+            k = self.sock.recv_into(view[got:])
+            got = got + k if k else 0
+        if got == 0:
+            return None
+        return bytes(self.buf[:1]), _LEN.unpack_from(self.buf, 1)[0], got
+
+    def run(self) -> None:
+        from .isolate import _TIME, OK, STEP, recv_exact
+
+        while True:
+            request = self.receive()
+            if request is None:
+                return
+            kind, n, got = request
+            if kind == STEP:  # the hot path: the inputs land in the component's u
+                view = memoryview(self.buf)
+                while got < self.head + n:
+                    k = self.sock.recv_into(view[got:])
+                    if k == 0:
+                        return
+                    got += k
+                t, dt = _TIME.unpack_from(self.buf, self.head)
+                self.u[:] = self.u_in
+                try:
+                    self.step(t, dt)
+                except Exception as exc:  # noqa: BLE001 - sent to the parent, which raises it
+                    self.fail(exc)
+                    continue
+                self.y_out[:] = self.y_bytes
+                self.sock.sendall(self.out)
                 continue
-            sock.sendall(OK + comp.y.tobytes())
-            continue
-        payload = recv_exact(sock, n) if n else b""
-        try:
-            if kind == SETUP:
-                setup = pickle.loads(payload)
-                sys.path[:] = setup["path"]
-                os.chdir(setup["cwd"])
-                cp = _rebuild(setup["plan"])
-                comp = _make(cp)
-                out = {"output_names": list(comp.output_names),
-                       "input_names": list(comp.input_names), "backend": comp.backend,
-                       "y": comp.y.tolist(), "u": comp.u.tolist()}
-            elif kind == CONNECT:
-                order = comp.connect_inputs(pickle.loads(payload))
-                n_in = len(comp.u)
-                u_view = comp.u
-                buf = bytearray(_TIME.size + 8 * n_in)
-                out = {"order": list(order), "u": comp.u.tolist()}
-            elif kind == SELECT:
-                comp.select_outputs(pickle.loads(payload))
-                out = None
-            elif kind == INIT:
-                comp.u[:] = np.frombuffer(payload, dtype="<f8")
-                comp.initialize()
-                step = comp.stepper()
-                out = comp.y.tolist()
-            elif kind == SET:
-                comp.set_value(*pickle.loads(payload))
-                out = None
-            elif kind == CLOSE:
+            have = bytes(self.buf[self.head:got])
+            payload = have + (recv_exact(self.sock, n - len(have)) or b"" if n > len(have)
+                              else b"")
+            try:
+                out = self.handle(kind, payload)
+            except Exception as exc:  # noqa: BLE001 - sent to the parent, which raises it
+                self.fail(exc)
+                continue
+            self.reply(OK, pickle.dumps(out))
+            if out is _CLOSED:
+                return
+
+    def handle(self, kind: bytes, payload: bytes) -> Any:
+        from .isolate import _LEN, _TIME, CLOSE, CONNECT, INIT, OK, SELECT, SET, SETUP
+
+        comp = self.comp
+        if kind == SETUP:
+            setup = pickle.loads(payload)
+            sys.path[:] = setup["path"]
+            os.chdir(setup["cwd"])
+            comp = self.comp = _make(_rebuild(setup["plan"]))
+            return {"output_names": list(comp.output_names),
+                    "input_names": list(comp.input_names), "backend": comp.backend,
+                    "y": comp.y.tolist(), "u": comp.u.tolist()}
+        if kind == CONNECT:
+            order = comp.connect_inputs(pickle.loads(payload))
+            self.u = comp.u
+            self.buf = bytearray(1 + _LEN.size + _TIME.size + 8 * len(comp.u))
+            self.u_in = np.frombuffer(self.buf, dtype="<f8", count=len(comp.u),
+                                      offset=1 + _LEN.size + _TIME.size)
+            return {"order": list(order), "u": comp.u.tolist()}
+        if kind == SELECT:
+            comp.select_outputs(pickle.loads(payload))
+            return None
+        if kind == INIT:
+            comp.u[:] = np.frombuffer(payload, dtype="<f8")
+            comp.initialize()
+            self.step = comp.stepper()
+            self.out = bytearray(1 + 8 * len(comp.y))
+            self.out[0] = OK[0]
+            self.y_out = memoryview(self.out)[1:]
+            self.y_bytes = memoryview(comp.y).cast("B")
+            return comp.y.tolist()
+        if kind == SET:
+            comp.set_value(*pickle.loads(payload))
+            return None
+        if kind == CLOSE:
+            if comp is not None:
                 comp.close()
-                reply(OK, pickle.dumps(None))
-                break
-            else:
-                raise RuntimeError(f"unknown request {kind!r}")
-        except Exception as exc:  # noqa: BLE001 - sent to the parent, which raises it
-            fail(exc)
-            continue
-        reply(OK, pickle.dumps(out))
+            return _CLOSED
+        raise RuntimeError(f"unknown request {kind!r}")
+
+
+#: the answer to a close request (the child then exits)
+_CLOSED = "closed"
+
+
+def serve(sock: socket.socket) -> None:
+    _Server(sock).run()
 
 
 def main() -> None:
