@@ -20,12 +20,13 @@ import time
 
 
 def scenario(n_fmus: int, seconds: float, isolate: bool) -> dict:
-    comps = {f"f{i}": {"fmu": "sensor_filter", "isolate": isolate,
-                       "parameters": {"n": 1, "filter_on": False, "noise": 0}}
-             for i in range(1, n_fmus + 1)}
-    cons = [f"f{i}.y -> f{i + 1}.u" for i in range(1, n_fmus)]
-    return {"name": "bench", "duration": seconds, "step": 0.001, "components": comps,
-            "connections": cons, "record": [f"f{n_fmus}.y"]}
+    """bench_master.py's chain, every component isolated or none."""
+    from bench_master import scenario as chain
+
+    scn = chain(n_fmus, seconds, "2.0")
+    for comp in scn["components"].values():
+        comp["isolate"] = isolate
+    return scn
 
 
 def per_tick(scn: dict) -> tuple[float, float]:

@@ -149,10 +149,7 @@ class IsolatedComponent:
     def _wait_kind(self, call: str, timeout_s: float | None = None) -> bytes:
         """Wait for the first byte of the child's answer, watching for stops and timeouts.
         (``call`` "step" is named with the time of the step in messages.)"""
-        stop = interrupts.current()
-        limit = timeout_s if timeout_s is not None else (
-            stop.step_timeout_s if stop is not None else None)
-        start = time.monotonic()
+        start = None
         poller = self._poller
         while True:
             if poller.poll(POLL_MS):
@@ -160,21 +157,7 @@ class IsolatedComponent:
                 if not b:
                     self._died(call)
                 return b
-            now = time.monotonic()
-            if stop is not None and stop.flag[0] and now - max(stop.requested_at, start) > (
-                    stop.grace_s * 0.5):
-                self._kill()
-                raise IsolatedComponentError(
-                    f"{stop.reason}: component '{self.name}' (isolated) did not return from "
-                    f"{self._label(call)} within {stop.grace_s * 0.5:g} s; its process was "
-                    "ended",
-                    stop.kind)
-            if limit is not None and now - start > limit:
-                self._kill()
-                raise IsolatedComponentError(
-                    f"component '{self.name}' (isolated) did not return from "
-                    f"{self._label(call)} within {limit:g} s; its process was ended",
-                    "timeout")
+            start = self._waited(call, start, timeout_s)
 
     def _label(self, call: str) -> str:
         return f"its step from t = {self._t:.6g} s" if call == "step" else call
@@ -292,9 +275,11 @@ class IsolatedComponent:
 
         return step
 
-    def _waited(self, call: str, start: float | None) -> float:
-        """Between two receive timeouts: end the child if a stop was asked for long enough
-        ago, or the step timeout passed. Returns when the wait began."""
+    def _waited(self, call: str, start: float | None, timeout_s: float | None = None
+                ) -> float:
+        """Between two polls of the socket: end the child if a stop was asked for long enough
+        ago, or the wait is longer than ``timeout_s`` (default: the step timeout). Returns
+        when the wait began."""
         now = time.monotonic()
         start = now if start is None else start
         stop = interrupts.current()
@@ -305,7 +290,8 @@ class IsolatedComponent:
                 f"{stop.reason}: component '{self.name}' (isolated) did not return from "
                 f"{self._label(call)} within {stop.grace_s * 0.5:g} s; its process was ended",
                 stop.kind)
-        limit = stop.step_timeout_s if stop is not None else None
+        limit = timeout_s if timeout_s is not None else (
+            stop.step_timeout_s if stop is not None else None)
         if limit is not None and now - start > limit:
             self._kill()
             raise IsolatedComponentError(
