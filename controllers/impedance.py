@@ -1,0 +1,262 @@
+"""Paper B's variable-impedance controller of the SEA arm, Eq. (16)-(19).
+
+Target behaviour, Eq. (16): ``C_d (qd - qd_d) + K_d (q - q_d) = tau_e / w(s)``, an impedance
+that stiffens (w up to 15) when the safety grader's anomaly score s rises, with
+
+    w(s) = lambda1 tanh(-s / m + h) + lambda2                                   Eq. (17)
+
+(:func:`weight`; lambda1 < 0 makes w rise with s, PAPER_B.md Sec. 1 (17)). The impedance is
+enforced through the error ``z = qd - qd_r`` with the reference velocity
+
+    qd_r  = qd_d - C_d^-1 K_d (q - q_d) + C_d^-1 tau_e_hat / w                   Eq. (18)
+    qdd_r = qdd_d - C_d^-1 K_d (qd - qd_d) + C_d^-1 d/dt(tau_e_hat / w)          (18), dot
+
+(z = 0 is exactly Eq. (16) with tau_e_hat). The derivative d/dt(tau_e_hat / w), which paper B
+does not discuss, comes from a backward difference low-passed at ``derivative_cutoff_hz``
+(``qdd_r_term: filtered``), or is left out (``dropped``). The control law is
+
+    u = -K_v (thetad - qd) - tau_f_hat - tau_e_hat - K_z z
+        + (M(q) + B) qdd_r + C(q, qd) qd_r + g(q)                                Eq. (19)
+
+with the first term's sign corrected (PAPER_B.md Sec. 1 (19): the printed -K_v (qd - thetad) is
+positive feedback of the rotor velocity; ``K_v_form: printed`` keeps it, for the record). Adding
+Eq. (1) and (2) with thetadd ~ qdd gives (M + B) zdot + (C + K_z) z = (tau_e - tau_e_hat) +
+(tau_f - tau_f_hat): z -> 0 (F6). u is saturated to the actuator limits (the known model's
+u_max, or ``u_max_nm``). M, C, g, B come from the known model (controllers/_sea_arm.py).
+
+Friction identification (paper B, Step 2) uses this controller with q_d = q_f, no wearer and
+C_d^-1 K_d = alpha I, so that z is the bracket of Eq. (15) (controllers/friction.py).
+
+Default gains (``K_v``, ``K_z``, ``derivative_cutoff_hz``) and how they were chosen
+--------------------------------------------------------------------------------------
+Paper B gives C_d = 30 I, K_d = 50 I and the w parameters (Step 3), not K_v or K_z.
+
+* ``K_v = 22 N.m.s/rad``: damping ratio 0.7 of the rotor on its spring, 2 * 0.7 * sqrt(K B)
+  with K = 1000 N.m/rad and B = 0.25 kg.m2 (PAPER_B.md Sec. 3).
+* ``K_z = 15 N.m.s/rad`` on every joint: above J4's negative friction slope at low speed
+  (Table II's b = -18.632 gives dtau_f/dqd = +18.6 - 32.9 |qd| on 0.005 < |qd| < 0.57 rad/s;
+  with compensation the slope is cancelled), and large enough that z decays within a second
+  ((M + B) zdot = -K_z z: K_z / (M + B) = 17 to 44 /s over the arm's poses).
+* ``derivative_cutoff_hz = 10``: the filtered d/dt(tau_e_hat / w) must stay below the SEA mode
+  (63-160 rad/s) and above the observer's 30 rad/s.
+
+The check (tests/controllers/sea_arm/test_impedance_stability.py, with python-control on the
+linearized one-joint loop of controllers/impedance_linear.py: spring K, rotor B, link inertia
+from each joint's smallest to largest M_jj over its range, the observer, w at both ends of
+[6, 15] and a wearer holding with 0 or 200 N.m/rad): every pole of the continuous loop has
+Re < -1.5 /s and the loop sampled at 250 Hz (ZOH, as the master runs it) has spectral radius
+below 0.995 for these defaults; the printed K_v sign puts poles in the right half plane.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import ValidationInfo, field_validator, model_validator
+
+from cosim.block import Block, BlockParams
+
+from ._common import ControllerConfigError
+from ._sea_arm import DEFAULT_MODEL, check_diagonal, load_sea_model, per_joint
+
+Diagonal = float | list[float]
+
+#: the impedance weighting of paper B's experiments (Step 3) and of its Fig. 5
+W_EXPERIMENT = {"lambda1": -4.5, "lambda2": 10.5, "m": 0.1, "h": 36.0}
+W_FIG5 = {"lambda1": -4.5, "lambda2": 5.5, "m": 0.4, "h": 10.0}
+
+#: parameters that fix sizes or the known model; they cannot change during a run
+_STRUCTURAL = ("n_joints", "model", "model_params", "arm")
+
+
+def weight(s: float | np.ndarray, lambda1: float, lambda2: float, m: float,
+           h: float) -> float | np.ndarray:
+    """w(s) of Eq. (17): lambda1 tanh(-s / m + h) + lambda2 (dimensionless).
+
+    Its range is (lambda2 - |lambda1|, lambda2 + |lambda1|), the midpoint lambda2 at s = m h.
+    """
+    return lambda1 * np.tanh(-s / m + h) + lambda2
+
+
+def weight_range(lambda1: float, lambda2: float) -> tuple[float, float]:
+    """The infimum and supremum of w(s) over all s (Eq. (17))."""
+    return lambda2 - abs(lambda1), lambda2 + abs(lambda1)
+
+
+class VariableImpedanceController(Block):
+    """Eq. (16)-(19): u of the SEA motors from the joint and rotor state, the reference, the
+    anomaly score s and the friction and interaction estimates."""
+
+    period_s = 0.004
+    feedthrough = True
+
+    class Params(BlockParams):
+        #: actuated joints; must match the known model (and the plant)
+        n_joints: int = 3
+        #: impedance of Eq. (16), N.m.s/rad and N.m/rad (paper B, Step 3: 30 I, 50 I)
+        C_d: Diagonal = 30.0
+        K_d: Diagonal = 50.0
+        #: rotor damping of Eq. (19), N.m.s/rad (see the module docstring for the choice)
+        K_v: Diagonal = 22.0
+        #: gain on z of Eq. (19), N.m.s/rad (see the module docstring)
+        K_z: Diagonal = 15.0
+        #: w(s) of Eq. (17) (paper B, Step 3): w in [6, 15], 10.5 at s = 3.6
+        lambda1: float = W_EXPERIMENT["lambda1"]
+        lambda2: float = W_EXPERIMENT["lambda2"]
+        m: float = W_EXPERIMENT["m"]
+        h: float = W_EXPERIMENT["h"]
+        #: the C_d^-1 d/dt(tau_e_hat / w) part of qdd_r: filtered backward difference or none
+        qdd_r_term: Literal["filtered", "dropped"] = "filtered"
+        derivative_cutoff_hz: float = 10.0
+        #: sign of the K_v term: "corrected" -K_v (thetad - qd), or paper B's printed one
+        K_v_form: Literal["corrected", "printed"] = "corrected"
+        #: corner of a first-order washout (high-pass) on thetad - qd in the K_v term, Hz;
+        #: None: the plain term of Eq. (19) (see the module docstring)
+        K_v_washout_hz: float | None = None
+        #: saturate u to +-u_max (the known model's actuator limits unless u_max_nm is given)
+        saturate: bool = True
+        u_max_nm: Diagonal | None = None
+        #: the known model: "module:Class", a class, or a built object (controllers/_sea_arm.py)
+        model: Any = DEFAULT_MODEL
+        model_params: dict[str, Any] = {}
+        #: SeaArmParams fields of the known arm (e.g. active_joints), when model is SeaArmModel
+        arm: dict[str, Any] = {}
+
+        @field_validator("n_joints")
+        @classmethod
+        def _n(cls, v: int) -> int:
+            if v < 1:
+                raise ValueError(f"n_joints: must be >= 1, found {v}")
+            return v
+
+        @field_validator("C_d", "K_d", "K_v", "K_z", "u_max_nm")
+        @classmethod
+        def _gains(cls, v: Any, info: ValidationInfo) -> Any:
+            return v if v is None else check_diagonal(v, info, info.field_name)
+
+        @field_validator("m", "derivative_cutoff_hz", "K_v_washout_hz")
+        @classmethod
+        def _positive(cls, v: float | None, info: ValidationInfo) -> float | None:
+            if v is not None and not v > 0.0:
+                raise ValueError(f"{info.field_name}: must be > 0, found {v}")
+            return v
+
+        @model_validator(mode="after")
+        def _w_positive(self) -> VariableImpedanceController.Params:
+            lo, _ = weight_range(self.lambda1, self.lambda2)
+            if not lo > 0.0:
+                raise ValueError(
+                    f"lambda1 = {self.lambda1}, lambda2 = {self.lambda2}: w(s) of Eq. (17) "
+                    f"reaches lambda2 - |lambda1| = {lo:g} <= 0, so the impedance C_d/w would "
+                    "be infinite or negative for some s; need lambda2 > |lambda1|")
+            return self
+
+    # -- setup -------------------------------------------------------------------------------
+    def setup(self) -> None:
+        p, where = self.p, type(self).__name__
+        n = p.n_joints
+        self.model = load_sea_model(p.model, p.model_params, p.arm, n, where)
+        self.n = n
+        self.B = np.diag(np.asarray(self.model.B, dtype=float))
+        decl_in = self.declare_input
+        self.q = decl_in("q", n, "rad", description="joint angles")
+        self.qd = decl_in("qd", n, "rad/s", description="joint velocities")
+        self.theta = decl_in("theta", n, "rad", description="motor angles (joint side)")
+        self.thetad = decl_in("thetad", n, "rad/s", description="motor velocities")
+        self.q_d = decl_in("q_d", n, "rad", description="reference q_d")
+        self.qd_d = decl_in("qd_d", n, "rad/s", description="reference velocity")
+        self.qdd_d = decl_in("qdd_d", n, "rad/s2", description="reference acceleration")
+        self.s = decl_in("s", 1, None, description="anomaly score of the safety grader")
+        self.tau_f_hat = decl_in("tau_f_hat", n, "N.m", description="friction estimate")
+        self.tau_e_hat = decl_in("tau_e_hat", n, "N.m", description="interaction estimate")
+        decl_out = self.declare_output
+        self.u = decl_out("u", n, "N.m", description="motor torques, Eq. (19), saturated")
+        self.w_out = decl_out("w", 1, None, start=weight(0.0, p.lambda1, p.lambda2, p.m, p.h),
+                              description="impedance weight w(s), Eq. (17)")
+        self.z_out = decl_out("z", n, "rad/s", description="qd - qd_r, Eq. (18)")
+        self.qd_r_out = decl_out("qd_r", n, "rad/s", description="reference velocity (18)")
+        self.imp_out = decl_out("impedance_error", n, "N.m",
+                                description="C_d (qd - qd_d) + K_d (q - q_d) - tau_e_hat/w "
+                                "(= C_d z; zero when Eq. (16) holds)")
+        self.sat_out = decl_out("saturated", 1, None,
+                                description="number of joints whose u hit the limit")
+        self._set_gains()
+        self.reset()
+
+    def _set_gains(self) -> None:
+        p, n = self.p, self.n
+        self.C_d = per_joint(p.C_d, n, "C_d")
+        self.K_d = per_joint(p.K_d, n, "K_d")
+        self.K_v = per_joint(p.K_v, n, "K_v")
+        self.K_z = per_joint(p.K_z, n, "K_z")
+        self.lam = self.K_d / self.C_d                     # C_d^-1 K_d of Eq. (18)
+        self.inv_C_d = 1.0 / self.C_d
+        lim = self.model.u_max if p.u_max_nm is None else p.u_max_nm
+        self.u_max = per_joint(lim, n, "u_max_nm")
+        self.k_v_sign = 1.0 if p.K_v_form == "corrected" else -1.0
+        # first-order low-pass of the backward difference: y_k = b y_{k-1} + (1 - b) x_k
+        self.b = float(np.exp(-2.0 * np.pi * p.derivative_cutoff_hz * self.period_s))
+        self.use_derivative = p.qdd_r_term == "filtered"
+        hz = p.K_v_washout_hz
+        self.c_wash = None if hz is None else float(np.exp(-2.0 * np.pi * hz * self.period_s))
+
+    def reset(self) -> None:
+        super().reset()
+        self._x_prev: np.ndarray | None = None     # tau_e_hat / w of the previous step
+        self.dx = np.zeros(self.n)                 # filtered d/dt(tau_e_hat / w)
+        self._slow_dd: np.ndarray | None = None    # low-passed thetad - qd (washout)
+        self.u.v[:] = 0.0
+
+    def parameter_changed(self, name: str) -> None:
+        if name in _STRUCTURAL:
+            raise ControllerConfigError(f"{type(self).__name__}: parameter '{name}' fixes "
+                                        "sizes or the known model; it cannot change in a run")
+        self._set_gains()
+
+    # -- step --------------------------------------------------------------------------------
+    def step(self, t: float) -> None:
+        p = self.p
+        q, qd = self.q.v, self.qd.v
+        w = weight(self.s.v[0], p.lambda1, p.lambda2, p.m, p.h)          # Eq. (17)
+        x = self.tau_e_hat.v / w
+        e, ed = q - self.q_d.v, qd - self.qd_d.v
+        qd_r = self.qd_d.v - self.lam * e + self.inv_C_d * x              # Eq. (18)
+        z = qd - qd_r
+        qdd_r = self.qdd_d.v - self.lam * ed                              # Eq. (18), dot
+        if self.use_derivative:
+            if self._x_prev is not None:
+                diff = (x - self._x_prev) / self.period_s
+                self.dx = self.b * self.dx + (1.0 - self.b) * diff
+            self._x_prev = x
+            qdd_r = qdd_r + self.inv_C_d * self.dx
+        M, C, g = self.model.terms(q, qd)
+        dd = self.thetad.v - qd
+        if self.c_wash is not None:                # washout: the K_v term damps the SEA mode
+            if self._slow_dd is None:              # and leaves the slow deflection rate alone
+                self._slow_dd = dd.copy()
+            self._slow_dd = self.c_wash * self._slow_dd + (1.0 - self.c_wash) * dd
+            dd = dd - self._slow_dd
+        u = (-self.k_v_sign * self.K_v * dd - self.tau_f_hat.v
+             - self.tau_e_hat.v - self.K_z * z + (M + self.B) @ qdd_r + C @ qd_r + g)  # (19)
+        if not np.all(np.isfinite(u)):
+            self._non_finite(t)
+        if p.saturate:
+            sat = np.abs(u) > self.u_max
+            np.clip(u, -self.u_max, self.u_max, out=u)
+            self.sat_out.v[0] = float(np.count_nonzero(sat))
+        self.u.v[:] = u
+        self.w_out.v[0] = w
+        self.z_out.v[:] = z
+        self.qd_r_out.v[:] = qd_r
+        self.imp_out.v[:] = self.C_d * z
+
+    def _non_finite(self, t: float) -> None:
+        ins = {name: port.v.tolist() for name, port in self.inputs.items()}
+        bad = [name for name, v in ins.items() if not np.all(np.isfinite(v))]
+        cause = (f"non-finite input(s) {', '.join(bad)}" if bad
+                 else "the known model returned non-finite M, C or g")
+        from cosim.errors import BlockError
+
+        raise BlockError(f"{type(self).__name__} at t = {t:.6g} s: u is not finite ({cause}); "
+                         f"inputs {ins}")
