@@ -24,12 +24,60 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from pydantic import field_validator, model_validator
+
+from cosim.block import BlockParams
 
 from ._common import ControllerConfigError, check_model_path
 
 DEFAULT_MODEL = "plant.sea_arm.model:SeaArmModel"
 #: what a known model must have (see the module docstring)
 REQUIRED = ("n", "n_q", "terms", "B", "K", "u_max")
+
+
+class SeaArmBlockParams(BlockParams):
+    """The parameters every block on the SEA arm's known model has (fixed during a run)."""
+
+    #: actuated joints; sizes every port and must match the known model (and the plant)
+    n_joints: int = 3
+    #: the known model: "module:Class", a class, or a built object (see the module docstring)
+    model: Any = DEFAULT_MODEL
+    #: keyword arguments of the model class (SeaArmModel: inertia_scale, ..., backend)
+    model_params: dict[str, Any] = {}
+    #: SeaArmParams fields of the known arm (e.g. active_joints: [1, 2, 4])
+    arm: dict[str, Any] = {}
+
+    @field_validator("n_joints")
+    @classmethod
+    def _n(cls, v: int) -> int:
+        if v < 1:
+            raise ValueError(f"n_joints: must be >= 1, found {v}")
+        return v
+
+    @field_validator("model")
+    @classmethod
+    def _model_path(cls, v: Any) -> Any:
+        return check_model_path(v) if isinstance(v, str) else v
+
+    @model_validator(mode="after")
+    def _arm_matches(self) -> SeaArmBlockParams:
+        """With the default model, the arm's active joints must number n_joints (cheap: no
+        model is built; other models are checked when the block is built)."""
+        if self.model != DEFAULT_MODEL:
+            return self
+        from plant.sea_arm.params import SeaArmParameterError, SeaArmParams
+
+        try:
+            arm = SeaArmParams.from_mapping(self.arm, where="arm")
+        except SeaArmParameterError as exc:
+            raise ValueError(str(exc)) from None
+        if arm.n != self.n_joints:
+            raise ValueError(
+                f"n_joints = {self.n_joints} does not match the known arm, which has "
+                f"{arm.n} actuated joints (arm.active_joints {list(arm.active_joints)}); set "
+                f"n_joints to {arm.n} or arm.active_joints to {self.n_joints} joints, as the "
+                "plant has")
+        return self
 
 
 def load_sea_model(spec: Any, model_params: Mapping[str, Any] | None,

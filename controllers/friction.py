@@ -48,7 +48,7 @@ from typing import Literal
 import numpy as np
 from pydantic import ValidationInfo, field_validator
 
-from cosim.block import Block, BlockParams
+from cosim.block import Block, BlockParams, Input, Output, tunable
 
 from ._common import ControllerConfigError
 from ._sea_arm import per_joint
@@ -93,10 +93,10 @@ class FrictionAdaptation(Block):
         #: actuated joints (paper B's experiments: J1, J2, J4, so 3); sizes every port
         n_joints: int = 3
         #: alpha of Eq. (15), 1/s (paper B, Step 2)
-        alpha: float = 10.0
+        alpha: float = tunable(10.0)
         #: Gamma of Eq. (15): 3 values per parameter type (a, b, c; the same on every joint)
         #: or 3n values (the whole diagonal, joint-major). Paper B: diag(1, 0.5, 0.5)
-        Gamma: list[float] = list(GAMMA_PAPER)
+        Gamma: list[float] = tunable(list(GAMMA_PAPER))
         #: the initial estimate psi_hat(0), 3n values (a, b, c per joint); None: zeros
         psi0: list[float] | None = None
         #: read psi_hat(0) from a previous run (see the module docstring); wins over psi0
@@ -104,7 +104,7 @@ class FrictionAdaptation(Block):
         #: the component whose psi_hat a run folder recorded
         psi0_component: str = "friction"
         #: adapt (Eq. (15)); false freezes psi_hat (tunable: an event sets it)
-        update: bool = True
+        update: bool = tunable(True)
         #: v_s of the regularized sign tanh(qd / v_s), rad/s (the plant's, SeaArmParams)
         sign_velocity_rad_s: float = 0.005
         #: the velocity inside Y: "measured" qd (Eq. (14)-(15) as printed) or the reference
@@ -143,23 +143,25 @@ class FrictionAdaptation(Block):
                 per_joint(v, 3 * n, "psi0", positive=False)
             return v
 
+    @classmethod
+    def ports(cls, p: Params) -> list:
+        n = p.n_joints
+        return [Input("q", n, "rad", description="joint angles"),
+                Input("qd", n, "rad/s", description="joint velocities"),
+                Input("q_f", n, "rad", description="persistently exciting trajectory q_f"),
+                Input("qd_f", n, "rad/s", description="rate of q_f"),
+                Output("tau_f_hat", n, "N.m", description="Y psi_hat, Eq. (14)"),
+                Output("psi_hat", 3 * n, None, description="a, b, c per joint (N.m, "
+                       "N.m.s/rad, N.m.s2/rad2), Table II's order")]
+
     def setup(self) -> None:
-        n = self.p.n_joints
-        self.n = n
-        self.q = self.declare_input("q", n, "rad", description="joint angles")
-        self.qd = self.declare_input("qd", n, "rad/s", description="joint velocities")
-        self.q_f = self.declare_input("q_f", n, "rad",
-                                      description="persistently exciting trajectory q_f")
-        self.qd_f = self.declare_input("qd_f", n, "rad/s", description="rate of q_f")
-        self.tau_f_hat = self.declare_output("tau_f_hat", n, "N.m",
-                                             description="Y(qd) psi_hat, Eq. (14)")
-        self.psi_hat_out = self.declare_output(
-            "psi_hat", 3 * n, None, description="a, b, c per joint (N.m, N.m.s/rad, "
-            "N.m.s2/rad2), Table II's order")
-        g = np.asarray(self.p.Gamma, dtype=float)
-        self.gamma = (np.tile(g, n) if g.size == 3 else g).reshape(n, 3)
+        self.n = self.p.n_joints
+        self.q, self.qd = self.inputs["q"], self.inputs["qd"]
+        self.q_f, self.qd_f = self.inputs["q_f"], self.inputs["qd_f"]
+        self.tau_f_hat, self.psi_hat_out = self.outputs["tau_f_hat"], self.outputs["psi_hat"]
+        self.retune()
         self.psi_start = self._initial_estimate()
-        self._rows = np.empty((n, 3))
+        self._rows = np.empty((self.n, 3))
         self._measured = self.p.regressor_velocity == "measured"
         self.reset()
 
@@ -178,14 +180,9 @@ class FrictionAdaptation(Block):
         self.psi = self.psi_start.reshape(self.n, 3).copy()
         self.psi_hat_out.v[:] = self.psi.ravel()
 
-    def parameter_changed(self, name: str) -> None:
-        if name not in ("update", "alpha", "Gamma"):
-            raise ControllerConfigError(
-                f"{type(self).__name__}: parameter '{name}' cannot change during a run "
-                "(tunable: update, alpha, Gamma)")
-        if name == "Gamma":
-            g = np.asarray(self.p.Gamma, dtype=float)
-            self.gamma = (np.tile(g, self.n) if g.size == 3 else g).reshape(self.n, 3)
+    def retune(self) -> None:
+        g = np.asarray(self.p.Gamma, dtype=float)
+        self.gamma = (np.tile(g, self.n) if g.size == 3 else g).reshape(self.n, 3)
 
     def step(self, t: float) -> None:
         qd, qd_f = self.qd.v, self.qd_f.v

@@ -55,19 +55,15 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import ValidationInfo, field_validator, model_validator
 
-from cosim.block import Block, BlockParams
+from cosim.block import Block, Input, Output, tunable
 
-from ._common import ControllerConfigError
-from ._sea_arm import DEFAULT_MODEL, check_diagonal, load_sea_model, per_joint
+from ._sea_arm import SeaArmBlockParams, check_diagonal, load_sea_model, per_joint
 
 Diagonal = float | list[float]
 
 #: the impedance weighting of paper B's experiments (Step 3) and of its Fig. 5
 W_EXPERIMENT = {"lambda1": -4.5, "lambda2": 10.5, "m": 0.1, "h": 36.0}
 W_FIG5 = {"lambda1": -4.5, "lambda2": 5.5, "m": 0.4, "h": 10.0}
-
-#: parameters that fix sizes or the known model; they cannot change during a run
-_STRUCTURAL = ("n_joints", "model", "model_params", "arm")
 
 
 def weight(s: float | np.ndarray, lambda1: float, lambda2: float, m: float,
@@ -91,21 +87,19 @@ class VariableImpedanceController(Block):
     period_s = 0.004
     feedthrough = True
 
-    class Params(BlockParams):
-        #: actuated joints; must match the known model (and the plant)
-        n_joints: int = 3
+    class Params(SeaArmBlockParams):
         #: impedance of Eq. (16), N.m.s/rad and N.m/rad (paper B, Step 3: 30 I, 50 I)
-        C_d: Diagonal = 30.0
-        K_d: Diagonal = 50.0
+        C_d: Diagonal = tunable(30.0)
+        K_d: Diagonal = tunable(50.0)
         #: rotor damping of Eq. (19), N.m.s/rad (see the module docstring for the choice)
-        K_v: Diagonal = 22.0
+        K_v: Diagonal = tunable(22.0)
         #: gain on z of Eq. (19), N.m.s/rad (see the module docstring)
-        K_z: Diagonal = 15.0
+        K_z: Diagonal = tunable(15.0)
         #: w(s) of Eq. (17) (paper B, Step 3): w in [6, 15], 10.5 at s = 3.6
-        lambda1: float = W_EXPERIMENT["lambda1"]
-        lambda2: float = W_EXPERIMENT["lambda2"]
-        m: float = W_EXPERIMENT["m"]
-        h: float = W_EXPERIMENT["h"]
+        lambda1: float = tunable(W_EXPERIMENT["lambda1"])
+        lambda2: float = tunable(W_EXPERIMENT["lambda2"])
+        m: float = tunable(W_EXPERIMENT["m"])
+        h: float = tunable(W_EXPERIMENT["h"])
         #: the C_d^-1 d/dt(tau_e_hat / w) part of qdd_r: filtered backward difference or none
         qdd_r_term: Literal["filtered", "dropped"] = "filtered"
         derivative_cutoff_hz: float = 10.0
@@ -115,20 +109,8 @@ class VariableImpedanceController(Block):
         #: None: the plain term of Eq. (19) (see the module docstring)
         K_v_washout_hz: float | None = None
         #: saturate u to +-u_max (the known model's actuator limits unless u_max_nm is given)
-        saturate: bool = True
-        u_max_nm: Diagonal | None = None
-        #: the known model: "module:Class", a class, or a built object (controllers/_sea_arm.py)
-        model: Any = DEFAULT_MODEL
-        model_params: dict[str, Any] = {}
-        #: SeaArmParams fields of the known arm (e.g. active_joints), when model is SeaArmModel
-        arm: dict[str, Any] = {}
-
-        @field_validator("n_joints")
-        @classmethod
-        def _n(cls, v: int) -> int:
-            if v < 1:
-                raise ValueError(f"n_joints: must be >= 1, found {v}")
-            return v
+        saturate: bool = tunable(True)
+        u_max_nm: Diagonal | None = tunable(None)
 
         @field_validator("C_d", "K_d", "K_v", "K_z", "u_max_nm")
         @classmethod
@@ -152,39 +134,48 @@ class VariableImpedanceController(Block):
                     "be infinite or negative for some s; need lambda2 > |lambda1|")
             return self
 
-    # -- setup -------------------------------------------------------------------------------
-    def setup(self) -> None:
-        p, where = self.p, type(self).__name__
+    # -- declaration and setup ---------------------------------------------------------------
+    @classmethod
+    def ports(cls, p: Params) -> list:
         n = p.n_joints
-        self.model = load_sea_model(p.model, p.model_params, p.arm, n, where)
-        self.n = n
+        w0 = weight(0.0, p.lambda1, p.lambda2, p.m, p.h)
+        return [
+            Input("q", n, "rad", description="joint angles"),
+            Input("qd", n, "rad/s", description="joint velocities"),
+            Input("theta", n, "rad", description="motor angles (joint side)"),
+            Input("thetad", n, "rad/s", description="motor velocities"),
+            Input("q_d", n, "rad", description="reference q_d"),
+            Input("qd_d", n, "rad/s", description="reference velocity"),
+            Input("qdd_d", n, "rad/s2", description="reference acceleration"),
+            Input("s", 1, None, description="anomaly score of the safety grader"),
+            Input("tau_f_hat", n, "N.m", description="friction estimate"),
+            Input("tau_e_hat", n, "N.m", description="interaction estimate"),
+            Output("u", n, "N.m", description="motor torques, Eq. (19), saturated"),
+            Output("w", 1, None, start=w0, description="impedance weight w(s), Eq. (17)"),
+            Output("z", n, "rad/s", description="qd - qd_r, Eq. (18)"),
+            Output("qd_r", n, "rad/s", description="reference velocity, Eq. (18)"),
+            Output("impedance_error", n, "N.m",
+                   description="C_d (qd - qd_d) + K_d (q - q_d) - tau_e_hat/w (= C_d z; "
+                   "zero when Eq. (16) holds)"),
+            Output("saturated", 1, None, description="number of joints whose u hit the limit"),
+        ]
+
+    def setup(self) -> None:
+        p = self.p
+        self.n = n = p.n_joints
+        self.model = load_sea_model(p.model, p.model_params, p.arm, n, type(self).__name__)
         self.B = np.diag(np.asarray(self.model.B, dtype=float))
-        decl_in = self.declare_input
-        self.q = decl_in("q", n, "rad", description="joint angles")
-        self.qd = decl_in("qd", n, "rad/s", description="joint velocities")
-        self.theta = decl_in("theta", n, "rad", description="motor angles (joint side)")
-        self.thetad = decl_in("thetad", n, "rad/s", description="motor velocities")
-        self.q_d = decl_in("q_d", n, "rad", description="reference q_d")
-        self.qd_d = decl_in("qd_d", n, "rad/s", description="reference velocity")
-        self.qdd_d = decl_in("qdd_d", n, "rad/s2", description="reference acceleration")
-        self.s = decl_in("s", 1, None, description="anomaly score of the safety grader")
-        self.tau_f_hat = decl_in("tau_f_hat", n, "N.m", description="friction estimate")
-        self.tau_e_hat = decl_in("tau_e_hat", n, "N.m", description="interaction estimate")
-        decl_out = self.declare_output
-        self.u = decl_out("u", n, "N.m", description="motor torques, Eq. (19), saturated")
-        self.w_out = decl_out("w", 1, None, start=weight(0.0, p.lambda1, p.lambda2, p.m, p.h),
-                              description="impedance weight w(s), Eq. (17)")
-        self.z_out = decl_out("z", n, "rad/s", description="qd - qd_r, Eq. (18)")
-        self.qd_r_out = decl_out("qd_r", n, "rad/s", description="reference velocity (18)")
-        self.imp_out = decl_out("impedance_error", n, "N.m",
-                                description="C_d (qd - qd_d) + K_d (q - q_d) - tau_e_hat/w "
-                                "(= C_d z; zero when Eq. (16) holds)")
-        self.sat_out = decl_out("saturated", 1, None,
-                                description="number of joints whose u hit the limit")
-        self._set_gains()
+        i, o = self.inputs, self.outputs
+        self.q, self.qd, self.theta, self.thetad = i["q"], i["qd"], i["theta"], i["thetad"]
+        self.q_d, self.qd_d, self.qdd_d, self.s = i["q_d"], i["qd_d"], i["qdd_d"], i["s"]
+        self.tau_f_hat, self.tau_e_hat = i["tau_f_hat"], i["tau_e_hat"]
+        self.u, self.w_out, self.z_out = o["u"], o["w"], o["z"]
+        self.qd_r_out, self.imp_out, self.sat_out = o["qd_r"], o["impedance_error"], \
+            o["saturated"]
+        self.retune()
         self.reset()
 
-    def _set_gains(self) -> None:
+    def retune(self) -> None:
         p, n = self.p, self.n
         self.C_d = per_joint(p.C_d, n, "C_d")
         self.K_d = per_joint(p.K_d, n, "K_d")
@@ -207,12 +198,6 @@ class VariableImpedanceController(Block):
         self.dx = np.zeros(self.n)                 # filtered d/dt(tau_e_hat / w)
         self._slow_dd: np.ndarray | None = None    # low-passed thetad - qd (washout)
         self.u.v[:] = 0.0
-
-    def parameter_changed(self, name: str) -> None:
-        if name in _STRUCTURAL:
-            raise ControllerConfigError(f"{type(self).__name__}: parameter '{name}' fixes "
-                                        "sizes or the known model; it cannot change in a run")
-        self._set_gains()
 
     # -- step --------------------------------------------------------------------------------
     def step(self, t: float) -> None:

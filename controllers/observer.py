@@ -34,12 +34,9 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationInfo, field_validator
 
-from cosim.block import Block, BlockParams
+from cosim.block import Block, Input, Output, tunable
 
-from ._common import ControllerConfigError
-from ._sea_arm import DEFAULT_MODEL, check_diagonal, load_sea_model, per_joint
-
-_TUNABLE = ("K_O",)
+from ._sea_arm import SeaArmBlockParams, check_diagonal, load_sea_model, per_joint
 
 
 class InteractionObserver(Block):
@@ -48,46 +45,35 @@ class InteractionObserver(Block):
     period_s = 0.004
     feedthrough = True          # tau_e_hat of step k uses this step's q, qd, tau_o
 
-    class Params(BlockParams):
-        #: actuated joints; must match the known model (and the plant)
-        n_joints: int = 3
+    class Params(SeaArmBlockParams):
         #: observer bandwidth K_O, rad/s: a scalar or one per joint (PAPER_B.md Sec. 4.6: 30)
-        K_O: float | list[float] = 30.0
-        #: the known model: "module:Class", a class, or a built object (controllers/_sea_arm.py)
-        model: Any = DEFAULT_MODEL
-        model_params: dict[str, Any] = {}
-        #: SeaArmParams fields of the known arm (e.g. active_joints), when model is SeaArmModel
-        arm: dict[str, Any] = {}
-
-        @field_validator("n_joints")
-        @classmethod
-        def _n(cls, v: int) -> int:
-            if v < 1:
-                raise ValueError(f"n_joints: must be >= 1, found {v}")
-            return v
+        K_O: float | list[float] = tunable(30.0)
 
         @field_validator("K_O")
         @classmethod
         def _gain(cls, v: Any, info: ValidationInfo) -> Any:
             return check_diagonal(v, info, "K_O")
 
-    def setup(self) -> None:
-        p, where = self.p, type(self).__name__
+    @classmethod
+    def ports(cls, p: Params) -> list:
         n = p.n_joints
-        self.model = load_sea_model(p.model, p.model_params, p.arm, n, where)
-        self.n = n
-        self.q = self.declare_input("q", n, "rad", description="joint angles")
-        self.qd = self.declare_input("qd", n, "rad/s", description="joint velocities")
-        self.tau_o = self.declare_input("tau_o", n, "N.m",
-                                        description="measured SEA torque K (theta - q)")
-        self.tau_f_hat = self.declare_input("tau_f_hat", n, "N.m",
-                                            description="friction estimate Y psi_hat")
-        self.tau_e_hat = self.declare_output("tau_e_hat", n, "N.m",
-                                             description="interaction torque estimate r")
-        self._set_gain()
+        return [Input("q", n, "rad", description="joint angles"),
+                Input("qd", n, "rad/s", description="joint velocities"),
+                Input("tau_o", n, "N.m", description="measured SEA torque K (theta - q)"),
+                Input("tau_f_hat", n, "N.m", description="friction estimate Y psi_hat"),
+                Output("tau_e_hat", n, "N.m", description="interaction torque estimate r")]
+
+    def setup(self) -> None:
+        p = self.p
+        self.n = n = p.n_joints
+        self.model = load_sea_model(p.model, p.model_params, p.arm, n, type(self).__name__)
+        self.q, self.qd = self.inputs["q"], self.inputs["qd"]
+        self.tau_o, self.tau_f_hat = self.inputs["tau_o"], self.inputs["tau_f_hat"]
+        self.tau_e_hat = self.outputs["tau_e_hat"]
+        self.retune()
         self.reset()
 
-    def _set_gain(self) -> None:
+    def retune(self) -> None:
         self.K_O = per_joint(self.p.K_O, self.n, "K_O")
         self.a = np.exp(-self.K_O * self.period_s)
 
@@ -98,12 +84,6 @@ class InteractionObserver(Block):
         self._f_prev = np.zeros(self.n)
         self.r = np.zeros(self.n)
         self.tau_e_hat.v[:] = 0.0
-
-    def parameter_changed(self, name: str) -> None:
-        if name not in _TUNABLE:
-            raise ControllerConfigError(f"{type(self).__name__}: parameter '{name}' cannot "
-                                        f"change during a run (tunable: {', '.join(_TUNABLE)})")
-        self._set_gain()
 
     def step(self, t: float) -> None:
         q, qd = self.q.v, self.qd.v

@@ -69,8 +69,9 @@ def test_freeze_by_event_keeps_the_estimate_and_the_compensation():
         b.step(k * 0.004)
     assert np.array_equal(b.psi_hat_out.v, frozen)
     assert np.allclose(b.tau_f_hat.v, regressor_matrix(b.qd.v, 0.005) @ frozen, atol=1e-14)
-    with pytest.raises(ControllerConfigError, match="n_joints"):
+    with pytest.raises(ValueError, match="'n_joints' is fixed during a run"):
         b.set_parameter("n_joints", 2)
+    assert FrictionAdaptation.Params.tunable_fields() == ("alpha", "Gamma", "update")
 
 
 def test_gamma_per_joint_diagonal():

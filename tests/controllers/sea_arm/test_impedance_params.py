@@ -55,7 +55,8 @@ def test_w_scale_m_must_be_positive():
 
 @pytest.mark.parametrize("cls", [VariableImpedanceController, InteractionObserver])
 def test_joint_count_that_does_not_match_the_model(cls):
-    fails(cls, {"n_joints": 2}, "n_joints = 2", r"3 actuated joints \(active_joints \[1, 2, 4\]\)")
+    fails(cls, {"n_joints": 2}, "n_joints = 2",
+          r"3 actuated joints \(arm.active_joints \[1, 2, 4\]\)")
     fails(cls, {"n_joints": 3, "arm": {"active_joints": [1, 2, 4, 5]}}, "n_joints = 3",
           "4 actuated joints")
 
