@@ -158,6 +158,8 @@ class VariableImpedanceController(Block):
                    description="C_d (qd - qd_d) + K_d (q - q_d) - tau_e_hat/w (= C_d z; "
                    "zero when Eq. (16) holds)"),
             Output("saturated", 1, None, description="number of joints whose u hit the limit"),
+            Output("abs_error", 1, "rad", description="mean over the joints of |q - q_d| "
+                   "(its time mean is paper B's mean tracking error, Fig. 7)"),
         ]
 
     def setup(self) -> None:
@@ -170,8 +172,8 @@ class VariableImpedanceController(Block):
         self.q_d, self.qd_d, self.qdd_d, self.s = i["q_d"], i["qd_d"], i["qdd_d"], i["s"]
         self.tau_f_hat, self.tau_e_hat = i["tau_f_hat"], i["tau_e_hat"]
         self.u, self.w_out, self.z_out = o["u"], o["w"], o["z"]
-        self.qd_r_out, self.imp_out, self.sat_out = o["qd_r"], o["impedance_error"], \
-            o["saturated"]
+        self.qd_r_out, self.imp_out = o["qd_r"], o["impedance_error"]
+        self.sat_out, self.abs_err_out = o["saturated"], o["abs_error"]
         self.retune()
         self.reset()
 
@@ -235,6 +237,7 @@ class VariableImpedanceController(Block):
         self.z_out.v[:] = z
         self.qd_r_out.v[:] = qd_r
         self.imp_out.v[:] = self.C_d * z
+        self.abs_err_out.v[0] = np.abs(e).mean()
 
     def _non_finite(self, t: float) -> None:
         ins = {name: port.v.tolist() for name, port in self.inputs.items()}

@@ -15,25 +15,11 @@ import pytest
 from controllers.friction import FrictionAdaptation
 from controllers.impedance import VariableImpedanceController
 from controllers.observer import InteractionObserver
+from controllers.trajectories import ExcitationTrajectory, ReachTrajectory
 from plant.sea_arm.params import SeaArmParams
 from plant.sea_arm.stepper import SeaArmStepper, StepperSettings
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
-
-
-def sines(amplitude, freq_hz, offset, phase=None) -> Reference:
-    """q_d(t) = offset + sum_k A_k sin(2 pi f_k t + phi_k) per joint (rows: joints)."""
-    A = np.atleast_2d(np.asarray(amplitude, dtype=float))
-    w = 2 * np.pi * np.atleast_2d(np.asarray(freq_hz, dtype=float))
-    off = np.asarray(offset, dtype=float)
-    ph = np.zeros_like(A) if phase is None else np.atleast_2d(np.asarray(phase, dtype=float))
-
-    def ref(t):
-        arg = w * t + ph
-        return (off + (A * np.sin(arg)).sum(1), (A * w * np.cos(arg)).sum(1),
-                -(A * w * w * np.sin(arg)).sum(1))
-
-    return ref
 
 
 @dataclass
@@ -141,29 +127,26 @@ def sea_loop():
         loop.close()
 
 
-@pytest.fixture
-def reference_sines():
-    return sines
-
-
-def reach(peaks_rad, period_s: float = 6.0, offset=None) -> Reference:
-    """A repeated reach and return (PAPER_B.md Sec. 4.2: to the mouth and back): per joint
-    offset + peak * s(phase), s the minimum-jerk profile up over the first half of each period
-    and down over the second."""
-    A = np.asarray(peaks_rad, dtype=float)
-    off = np.zeros_like(A) if offset is None else np.asarray(offset, dtype=float)
-    half = period_s / 2.0
+def block_reference(block) -> Reference:
+    """A trajectory block (controllers/trajectories.py) as a function of t."""
+    block.reset()
+    outs = list(block.outputs.values())
 
     def ref(t):
-        tau = (t % period_s) / half
-        sign = 1.0
-        if tau >= 1.0:
-            tau, sign = tau - 1.0, -1.0
-        s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-        ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / half
-        dds = (60 * tau - 180 * tau**2 + 120 * tau**3) / half**2
-        if sign < 0:
-            s = 1.0 - s
-        return off + A * s, sign * A * ds, sign * A * dds
+        block.step(t)
+        return tuple(port.v.copy() for port in outs)
 
     return ref
+
+
+@pytest.fixture
+def reach():
+    """The reach to the mouth and back (ReachTrajectory), repeated every 6 s from t = 0."""
+    return block_reference(ReachTrajectory({"rest_rad": list(np.radians([5, 5, 10])),
+                                            "peak_rad": list(np.radians([30, 55, 110]))}))
+
+
+@pytest.fixture
+def excitation():
+    """q_f of controllers.trajectories.ExcitationTrajectory with its defaults."""
+    return block_reference(ExcitationTrajectory({}))
