@@ -14,10 +14,19 @@
 * ``promp_append_ms``: one warm-started EM refit after appending a demonstration to a ProMP
   of 42 (the individualization step of PAPER_B.md §4.8).
 
+* ``vi_controller_step_us``, ``friction_adaptation_step_us``, ``observer_step_us``: median
+  time of one ``step`` of controllers/impedance.py, friction.py and observer.py at n = 3 with
+  the reduced model's numba kernel (and ``..._numpy_model_us`` with the numpy reference model,
+  the baseline in the same run), over changing inputs written outside the timed region.
+* ``paper_b_fig7_realtime_factor``: simulated over wall time of scenarios/paper_b/
+  fig7_compensation.yaml (Exudyn plant FMU, 20 s, Table II's psi instead of psi0_from;
+  target: at least 5x).
+
 The machine may be shared: the load average is printed. The lead adds the plant and scenario
 lines (``paper_b_fig11_realtime_factor``) as further functions called from :func:`main`.
 
     python benchmarks/bench_paper_b.py [--solves 200] [--repeats 3] [--calls 20000]
+                                       [--parts mpc,vae,promp,control]
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ import argparse
 import copy
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -120,22 +130,79 @@ def bench_promp(q: np.ndarray, dq: np.ndarray) -> dict[str, float]:
     return {"promp_append_ms": 1e3 * float(np.median(times))}
 
 
+def median_step_us(block, calls: int, seed: int = 0) -> float:
+    """Median wall time of one ``block.step`` in us over ``calls`` steps with random inputs."""
+    rng = np.random.default_rng(seed)
+    block.reset()
+    inputs = list(block.inputs.values())
+    data = [[rng.normal(0.5, 0.3, port.size) for port in inputs] for _ in range(calls)]
+    times = np.empty(calls)
+    for k in range(calls):
+        for port, v in zip(inputs, data[k]):
+            port.v[:] = np.abs(v) if port.name == "s" else v
+        t0 = time.perf_counter()
+        block.step(k * block.period_s)
+        times[k] = time.perf_counter() - t0
+    return 1e6 * float(np.median(times[calls // 10:]))
+
+
+def bench_control(calls: int) -> dict[str, float]:
+    from controllers.friction import FrictionAdaptation
+    from controllers.impedance import VariableImpedanceController
+    from controllers.observer import InteractionObserver
+
+    numpy_model = {"model_params": {"backend": "numpy"}}
+    blocks = {"vi_controller_step_us": VariableImpedanceController({}),
+              "vi_controller_step_numpy_model_us": VariableImpedanceController(numpy_model),
+              "friction_adaptation_step_us": FrictionAdaptation({}),
+              "observer_step_us": InteractionObserver({}),
+              "observer_step_numpy_model_us": InteractionObserver(numpy_model)}
+    out = {name: median_step_us(b, calls) for name, b in blocks.items()}
+    print(f"control blocks: {calls} steps each")
+    return out
+
+
+def bench_fig7(seconds: float = 20.0) -> dict[str, float]:
+    import logging
+
+    import exocosim
+    from plant.sea_arm.model import SeaArmModel
+
+    logging.getLogger("cosim").setLevel(logging.ERROR)
+    scenario = Path(__file__).resolve().parents[1] / "scenarios/paper_b/fig7_compensation.yaml"
+    psi = list(SeaArmModel().psi)
+    res = exocosim.simulate(scenario, [f"duration={seconds}s", "friction.psi0_from=null",
+                                       f"friction.psi0={psi}"], progress=False)
+    if not res.complete:
+        raise SystemExit(f"fig7_compensation failed: {res.error}")
+    print(f"fig7_compensation: {seconds:g} s simulated in {res.wall_time_s:.2f} s")
+    return {"paper_b_fig7_realtime_factor": res.real_time_factor}
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--solves", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--calls", type=int, default=20000)
+    ap.add_argument("--parts", default="mpc,vae,promp,control",
+                    help="comma-separated subset of mpc, vae, promp, control")
     args = ap.parse_args(argv)
+    parts = set(args.parts.split(","))
     print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())} "
           f"on {os.cpu_count()} cores")
     demos, q, dq = healthy_data()
-    promp = ProMP().fit(q[:7], dq[:7])
     results: dict[str, float] = {}
-    results.update(bench_mpc(promp, args.solves, args.repeats))
-    results.update(bench_vae(demos, args.calls))
-    results.update(bench_promp(q, dq))
+    if "mpc" in parts:
+        results.update(bench_mpc(ProMP().fit(q[:7], dq[:7]), args.solves, args.repeats))
+    if "vae" in parts:
+        results.update(bench_vae(demos, args.calls))
+    if "promp" in parts:
+        results.update(bench_promp(q, dq))
+    if "control" in parts:
+        results.update(bench_control(min(args.calls, 3000)))
+        results.update(bench_fig7())
     for name, value in results.items():                 # the unit is in the name
-        unit = "us" if "_us" in name else "ms"
+        unit = "x" if name.endswith("_factor") else "us" if "_us" in name else "ms"
         print(f"BENCH {name} {value:.4g} {unit}")
 
 

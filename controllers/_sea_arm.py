@@ -35,17 +35,11 @@ DEFAULT_MODEL = "plant.sea_arm.model:SeaArmModel"
 REQUIRED = ("n", "n_q", "terms", "B", "K", "u_max")
 
 
-class SeaArmBlockParams(BlockParams):
-    """The parameters every block on the SEA arm's known model has (fixed during a run)."""
+class JointsParams(BlockParams):
+    """Parameters of a block sized by the number of actuated joints (fixed during a run)."""
 
-    #: actuated joints; sizes every port and must match the known model (and the plant)
+    #: actuated joints (paper B's experiments: J1, J2, J4, so 3); sizes every port
     n_joints: int = 3
-    #: the known model: "module:Class", a class, or a built object (see the module docstring)
-    model: Any = DEFAULT_MODEL
-    #: keyword arguments of the model class (SeaArmModel: inertia_scale, ..., backend)
-    model_params: dict[str, Any] = {}
-    #: SeaArmParams fields of the known arm (e.g. active_joints: [1, 2, 4])
-    arm: dict[str, Any] = {}
 
     @field_validator("n_joints")
     @classmethod
@@ -53,6 +47,18 @@ class SeaArmBlockParams(BlockParams):
         if v < 1:
             raise ValueError(f"n_joints: must be >= 1, found {v}")
         return v
+
+
+class SeaArmBlockParams(JointsParams):
+    """The parameters every block on the SEA arm's known model has (fixed during a run);
+    n_joints must match the known model (and the plant)."""
+
+    #: the known model: "module:Class", a class, or a built object (see the module docstring)
+    model: Any = DEFAULT_MODEL
+    #: keyword arguments of the model class (SeaArmModel: inertia_scale, ..., backend)
+    model_params: dict[str, Any] = {}
+    #: SeaArmParams fields of the known arm (e.g. active_joints: [1, 2, 4])
+    arm: dict[str, Any] = {}
 
     @field_validator("model")
     @classmethod
@@ -188,3 +194,16 @@ def check_diagonal(value: Any, info: Any, name: str, **kw: Any) -> Any:
         return value
     per_joint(value, n, name, **kw)
     return value
+
+
+def check_finite(block: Any, t: float, value: np.ndarray, name: str) -> None:
+    """Raise a located error when ``value`` (an output being computed) is not finite, naming
+    the non-finite inputs, or the known model when every input is finite."""
+    if np.all(np.isfinite(value)):
+        return
+    from cosim.errors import BlockError
+
+    bad = [p.name for p in block.inputs.values() if not np.all(np.isfinite(p.v))]
+    cause = f"non-finite input(s) {', '.join(bad)}" if bad else "the known model's terms"
+    raise BlockError(f"{type(block).__name__} at t = {t:.6g} s: {name} = {value.tolist()} is "
+                     f"not finite; cause: {cause}")

@@ -18,6 +18,14 @@ Eq. (19) (controllers.impedance.VariableImpedanceController) with q_d = q_f, no 
 (tau_e_hat = 0) and C_d^-1 K_d = alpha I; then (M+B) z' + (C + K_z) z = Y (psi - psi_hat) and
 V = z^T (M+B) z / 2 + (psi - psi_hat)^T Gamma^-1 (psi - psi_hat) / 2 does not grow.
 
+Regressor velocity (``regressor_velocity``): "measured" is Eq. (14)-(15) as printed, Y of the
+measured qd; "reference" evaluates Y at the reference qd_f instead (the desired-compensation
+form of adaptive friction compensation, Sadegh & Horowitz 1990), for both tau_f_hat and the
+update. On the SEA arm the measured form correlates Y with the link's stick-slip at
+reversals and at negative friction slopes and biases psi_hat two to four times more
+(tests/controllers/sea_arm/, scenarios/paper_b/fig6_friction_id.yaml); with a wearer, whose
+motion may leave the plan, use "measured".
+
 Freezing: ``update`` is tunable; an event ``set: {friction.update: false}`` stops the
 adaptation and the block keeps compensating with the frozen estimate. Freeze it whenever a
 wearer is present (tau_e and tau_f are coupled in Eq. (1), PAPER_B.md Sec. 1 (15)).
@@ -48,10 +56,10 @@ from typing import Literal
 import numpy as np
 from pydantic import ValidationInfo, field_validator
 
-from cosim.block import Block, BlockParams, Input, Output, tunable
+from cosim.block import Block, Input, Output, tunable
 
 from ._common import ControllerConfigError
-from ._sea_arm import per_joint
+from ._sea_arm import JointsParams, per_joint
 
 log = logging.getLogger(__name__)
 
@@ -89,9 +97,7 @@ class FrictionAdaptation(Block):
     period_s = 0.004
     feedthrough = True          # tau_f_hat depends on this step's qd
 
-    class Params(BlockParams):
-        #: actuated joints (paper B's experiments: J1, J2, J4, so 3); sizes every port
-        n_joints: int = 3
+    class Params(JointsParams):
         #: alpha of Eq. (15), 1/s (paper B, Step 2)
         alpha: float = tunable(10.0)
         #: Gamma of Eq. (15): 3 values per parameter type (a, b, c; the same on every joint)
@@ -110,13 +116,6 @@ class FrictionAdaptation(Block):
         #: the velocity inside Y: "measured" qd (Eq. (14)-(15) as printed) or the reference
         #: "reference" qd_f (see the module docstring)
         regressor_velocity: Literal["measured", "reference"] = "measured"
-
-        @field_validator("n_joints")
-        @classmethod
-        def _n(cls, v: int) -> int:
-            if v < 1:
-                raise ValueError(f"n_joints: must be >= 1, found {v}")
-            return v
 
         @field_validator("alpha", "sign_velocity_rad_s")
         @classmethod

@@ -33,19 +33,33 @@ Paper B gives C_d = 30 I, K_d = 50 I and the w parameters (Step 3), not K_v or K
 
 * ``K_v = 22 N.m.s/rad``: damping ratio 0.7 of the rotor on its spring, 2 * 0.7 * sqrt(K B)
   with K = 1000 N.m/rad and B = 0.25 kg.m2 (PAPER_B.md Sec. 3).
-* ``K_z = 15 N.m.s/rad`` on every joint: above J4's negative friction slope at low speed
-  (Table II's b = -18.632 gives dtau_f/dqd = +18.6 - 32.9 |qd| on 0.005 < |qd| < 0.57 rad/s;
-  with compensation the slope is cancelled), and large enough that z decays within a second
-  ((M + B) zdot = -K_z z: K_z / (M + B) = 17 to 44 /s over the arm's poses).
+* ``K_z = 15 N.m.s/rad`` on every joint: z decays within a second ((M + B) zdot = -K_z z:
+  K_z / (M + B) = 17 to 44 /s over the arm's poses) and, with C_d^-1 K_d = 10 /s, the
+  uncompensated friction error F / (alpha K_z) stays at a few 0.01 rad. No gain can cancel a
+  negative friction slope behind the spring (Table II's J4 below 0.57 rad/s): the linearized
+  loop has poles at Re > +20 /s for every K_v, K_z tried, with compensation or without.
 * ``derivative_cutoff_hz = 10``: the filtered d/dt(tau_e_hat / w) must stay below the SEA mode
   (63-160 rad/s) and above the observer's 30 rad/s.
 
 The check (tests/controllers/sea_arm/test_impedance_stability.py, with python-control on the
 linearized one-joint loop of controllers/impedance_linear.py: spring K, rotor B, link inertia
 from each joint's smallest to largest M_jj over its range, the observer, w at both ends of
-[6, 15] and a wearer holding with 0 or 200 N.m/rad): every pole of the continuous loop has
-Re < -1.5 /s and the loop sampled at 250 Hz (ZOH, as the master runs it) has spectral radius
-below 0.995 for these defaults; the printed K_v sign puts poles in the right half plane.
+[6, 15] and a wearer holding with 0 or 200 N.m/rad): every pole of the continuous loop is in
+the open left half plane; the slowest is the impedance's own (-K_d / C_d = -1.67 /s without a
+wearer, -1.2 to -2.1 /s against one), all others have Re < -15 /s (< -4 /s with the 1 Hz
+washout), and the loop sampled at 250 Hz (ZOH, as the master runs it) has spectral radius
+below 0.996. The printed K_v sign puts poles in the right half plane.
+
+The K_v washout (``K_v_washout_hz``, default off: Eq. (19) as printed)
+---------------------------------------------------------------------
+The singular-perturbation argument neglects the spring: exactly, (M + B) zdot + (C + K_z) z =
+... - K_v (thetad - qd) - B (thetadd - qdd), and thetad - qd = tau_o' / K follows the motion.
+Along the reach to the mouth that leaves |z| up to 0.011 rad/s (F6 holds when the reference is
+still: |z| < 1e-4 rad/s after 2 s), and the friction adaptation of Eq. (15) fits this torque
+into psi_hat. A first-order high-pass on thetad - qd in the K_v term keeps the damping of the
+SEA mode (63-160 rad/s) and drops the slow part: 1 Hz halves |z| along the reach and lowers
+the bias of psi_hat (tests/controllers/sea_arm/test_impedance_closed_loop.py,
+scenarios/paper_b/fig6_friction_id.yaml).
 """
 
 from __future__ import annotations
@@ -57,7 +71,13 @@ from pydantic import ValidationInfo, field_validator, model_validator
 
 from cosim.block import Block, Input, Output, tunable
 
-from ._sea_arm import SeaArmBlockParams, check_diagonal, load_sea_model, per_joint
+from ._sea_arm import (
+    SeaArmBlockParams,
+    check_diagonal,
+    check_finite,
+    load_sea_model,
+    per_joint,
+)
 
 Diagonal = float | list[float]
 
@@ -226,8 +246,7 @@ class VariableImpedanceController(Block):
             dd = dd - self._slow_dd
         u = (-self.k_v_sign * self.K_v * dd - self.tau_f_hat.v
              - self.tau_e_hat.v - self.K_z * z + (M + self.B) @ qdd_r + C @ qd_r + g)  # (19)
-        if not np.all(np.isfinite(u)):
-            self._non_finite(t)
+        check_finite(self, t, u, "u")
         if p.saturate:
             sat = np.abs(u) > self.u_max
             np.clip(u, -self.u_max, self.u_max, out=u)
@@ -238,13 +257,3 @@ class VariableImpedanceController(Block):
         self.qd_r_out.v[:] = qd_r
         self.imp_out.v[:] = self.C_d * z
         self.abs_err_out.v[0] = np.abs(e).mean()
-
-    def _non_finite(self, t: float) -> None:
-        ins = {name: port.v.tolist() for name, port in self.inputs.items()}
-        bad = [name for name, v in ins.items() if not np.all(np.isfinite(v))]
-        cause = (f"non-finite input(s) {', '.join(bad)}" if bad
-                 else "the known model returned non-finite M, C or g")
-        from cosim.errors import BlockError
-
-        raise BlockError(f"{type(self).__name__} at t = {t:.6g} s: u is not finite ({cause}); "
-                         f"inputs {ins}")

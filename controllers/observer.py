@@ -36,7 +36,13 @@ from pydantic import ValidationInfo, field_validator
 
 from cosim.block import Block, Input, Output, tunable
 
-from ._sea_arm import SeaArmBlockParams, check_diagonal, load_sea_model, per_joint
+from ._sea_arm import (
+    SeaArmBlockParams,
+    check_diagonal,
+    check_finite,
+    load_sea_model,
+    per_joint,
+)
 
 
 class InteractionObserver(Block):
@@ -93,6 +99,7 @@ class InteractionObserver(Block):
         if self._started:
             d = (p - self._p_prev) / self.period_s - 0.5 * (f + self._f_prev)
             self.r = self.a * self.r + (1.0 - self.a) * d       # exact lag, see docstring
+            check_finite(self, t, self.r, "tau_e_hat")
         self._started = True
         self._p_prev, self._f_prev = p, f
         self.tau_e_hat.v[:] = self.r

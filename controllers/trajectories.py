@@ -34,8 +34,10 @@ from __future__ import annotations
 import numpy as np
 from pydantic import ValidationInfo, field_validator, model_validator
 
-from cosim.block import Block, BlockParams, Output
+from cosim.block import Block, Output
 from planners.demos import min_jerk_reach
+
+from ._sea_arm import JointsParams
 
 _DEG = np.pi / 180.0
 
@@ -46,8 +48,7 @@ class ExcitationTrajectory(Block):
     period_s = 0.004
     feedthrough = False
 
-    class Params(BlockParams):
-        n_joints: int = 3
+    class Params(JointsParams):
         #: centre of each joint's motion, rad
         offset_rad: list[float] = [0.95, 1.0, 1.2]
         #: amplitudes A_ik (rad) and frequencies f_ik (Hz), one row per joint
@@ -68,8 +69,6 @@ class ExcitationTrajectory(Block):
         @model_validator(mode="after")
         def _shapes(self) -> ExcitationTrajectory.Params:
             n = self.n_joints
-            if n < 1:
-                raise ValueError(f"n_joints: must be >= 1, found {n}")
             if len(self.offset_rad) != n:
                 raise ValueError(f"offset_rad: expected {n} values (n_joints), found "
                                  f"{len(self.offset_rad)}")
@@ -128,8 +127,7 @@ class ReachTrajectory(Block):
     period_s = 0.004
     feedthrough = False
 
-    class Params(BlockParams):
-        n_joints: int = 3
+    class Params(JointsParams):
         rest_rad: list[float] = [0.0, 0.0, 0.0]
         #: paper B's reach to the mouth (PAPER_B.md Sec. 4.2): J1 25, J2 50, J4 100 deg
         peak_rad: list[float] = [25 * _DEG, 50 * _DEG, 100 * _DEG]

@@ -10,7 +10,7 @@ duration: 60 s
 components:
   friction:
     parameters: {update: false}
-record: [controller.abs_error, plant.q, reference.q_f, controller.u]
+record: [controller.abs_error, plant.q, reference.q_f, controller.u, friction.psi_hat]
 metrics:
   - {name: mean_abs_error, kind: mean, a: controller.abs_error, start: 10 s}
 report:
