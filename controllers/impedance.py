@@ -55,7 +55,7 @@ The K_v washout (``K_v_washout_hz``, default off: Eq. (19) as printed)
 The singular-perturbation argument neglects the spring: exactly, (M + B) zdot + (C + K_z) z =
 ... - K_v (thetad - qd) - B (thetadd - qdd), and thetad - qd = tau_o' / K follows the motion.
 Along the reach to the mouth that leaves |z| up to 0.011 rad/s (F6 holds when the reference is
-still: |z| < 1e-4 rad/s after 2 s), and the friction adaptation of Eq. (15) fits this torque
+still: |z| < 2e-4 rad/s after 2 s), and the friction adaptation of Eq. (15) fits this torque
 into psi_hat. A first-order high-pass on thetad - qd in the K_v term keeps the damping of the
 SEA mode (63-160 rad/s) and drops the slow part: 1 Hz halves |z| along the reach and lowers
 the bias of psi_hat (tests/controllers/sea_arm/test_impedance_closed_loop.py,

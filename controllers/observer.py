@@ -24,7 +24,7 @@ d_k is the mean over the step of tau_e + tau_f - tau_f_hat (up to the trapezoid'
 the estimate is the continuous observer's value at t_k for that input. Forward Euler on the
 printed integral form (r_k = (1 - K_O T) r_{k-1} + K_O T d_k) would, at K_O T = 0.12, put the
 63 % point of a step 6 % early (7.8 samples instead of 8.3); the exact form keeps it within
-1 % (tests/controllers/sea_arm/test_observer.py). r_0 = 0.
+2 % on the arm (tests/controllers/sea_arm/test_observer.py). r_0 = 0.
 """
 
 from __future__ import annotations
