@@ -170,7 +170,7 @@ def bench_fig7(seconds: float = 20.0) -> dict[str, float]:
 
     logging.getLogger("cosim").setLevel(logging.ERROR)
     scenario = Path(__file__).resolve().parents[1] / "scenarios/paper_b/fig7_compensation.yaml"
-    psi = list(SeaArmModel().psi)
+    psi = SeaArmModel().psi.tolist()
     res = exocosim.simulate(scenario, [f"duration={seconds}s", "friction.psi0_from=null",
                                        f"friction.psi0={psi}"], progress=False)
     if not res.complete:
