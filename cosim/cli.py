@@ -55,8 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("fmu", help="path to a .fmu or a built-in FMU name")
     c.add_argument("--contract", default="wrist",
                    help="contract name, a file in plant/contracts/ (default: wrist; also arm)")
-    c.add_argument("--map", action="append", default=[], metavar="CONTRACT=FMU_NAME",
-                   help="the FMU's name for a contract port (repeatable)")
+    c.add_argument("--map", action="append", default=[], metavar="PORT=NAME[,NAME...]",
+                   help="the FMU's name for a contract port, or its scalars for a vector "
+                   "port (q=-ulnar_deg,flexion_deg; a leading - flips the sign); repeatable")
     c.add_argument("--size", action="append", default=[], metavar="NAME=N",
                    help="a named size of the contract, e.g. n=5 active joints (repeatable)")
 
@@ -182,10 +183,12 @@ def _check_plant(args: argparse.Namespace) -> int:
     mapping, sizes = {}, {}
     for item in args.map:
         key, sep, val = item.partition("=")
-        if not sep:
-            print(f"error: --map expects CONTRACT=FMU_NAME, found {item!r}", file=sys.stderr)
+        names = [v.strip() for v in val.split(",")]
+        if not sep or not key.strip() or not all(names):
+            print(f"error: --map expects PORT=NAME or PORT=NAME,NAME,..., found {item!r}",
+                  file=sys.stderr)
             return 2
-        mapping[key] = val
+        mapping[key.strip()] = names if len(names) > 1 else names[0]
     for item in args.size:
         key, sep, val = item.partition("=")
         if not sep or not val.isdigit():

@@ -7,12 +7,13 @@ into :class:`Contract` (a strict schema; a bad file is reported with its path an
 the tables of docs/plant-contract.md are generated from them (:mod:`cosim.contract_docs`).
 
 A plant that follows a contract replaces ours with no other change; one that does not can
-still be used by mapping its names in the scenario's connections (with ``gain: -1`` for a
-flipped sign and unit conversion from its declared units). :func:`check_plant` says plainly
-what fits and what does not, then runs a short step response: a small positive torque on the
-probe input of each coordinate in turn must give finite outputs, a positive displacement of
-that coordinate relative to the response with no input (the sign convention), and a velocity
-output consistent with the position's finite difference.
+still be used through the component's ``map:`` (cosim/mapping.py: contract ports onto its
+variables, vectors onto scalars, a gain or sign, units converted from its declared units).
+:func:`check_plant` says plainly what fits and what does not (through the same map), then
+runs a short step response: a small positive torque on the probe input of each coordinate in
+turn must give finite outputs, a positive displacement of that coordinate relative to the
+response with no input (the sign convention), and a velocity output consistent with the
+position's finite difference.
 """
 
 from __future__ import annotations
@@ -20,16 +21,18 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
-from . import units
-from .errors import ScenarioError, UnitError
+from .errors import ScenarioError
 from .fmu import FMUComponent, FMUInfo
 from .plan import expand
+
+if TYPE_CHECKING:
+    from .mapping import PortMap
 
 #: where the contracts live: one <name>.yaml each
 CONTRACT_DIR = Path(__file__).resolve().parent.parent / "plant" / "contracts"
@@ -47,6 +50,9 @@ class PortSpec(_Strict):
     unit: str
     meaning: str
     required: bool = True
+    #: an input that several sources may drive at once; they add (torques superpose in the
+    #: equation of motion), so no block is needed for a sum (cosim/mapping.py)
+    sums: bool = False
 
 
 class StateParameter(_Strict):
@@ -188,113 +194,92 @@ class CheckReport:
 
 
 def check_plant(path: str | Path, contract: str = "wrist",
-                mapping: dict[str, str] | None = None, step_s: float | None = None,
+                mapping: dict[str, object] | None = None, step_s: float | None = None,
                 seconds: float | None = None, sizes: dict[str, int] | None = None
                 ) -> CheckReport:
-    """Check the FMU at ``path`` against ``contract``; ``mapping`` maps contract port names to
-    the FMU's names (``{"q": "angles"}``); ``sizes`` overrides the contract's named sizes
-    (``{"n": 5}`` for an arm with five active joints); ``step_s`` and ``seconds`` the probe's."""
+    """Check the FMU at ``path`` against ``contract``. ``mapping`` is a component's ``map:``
+    (cosim/mapping.py): contract port -> the FMU's name, ``-name``, or a list of scalars for a
+    vector port (``{"q": ["-ulnar_deg", "flexion_deg"]}``); a key that is not a port of the
+    contract raises :class:`~cosim.mapping.MapError`. ``sizes`` overrides the contract's named
+    sizes (``{"n": 5}`` for an arm with five active joints); ``step_s`` and ``seconds`` the
+    probe's."""
+    from .mapping import resolve
+
     spec = get_contract(contract)
-    mapping = mapping or {}
     step_s = spec.probe.step_s if step_s is None else step_s
     seconds = spec.probe.seconds if seconds is None else seconds
     info = FMUInfo.read(path)
     rep = CheckReport(Path(path), contract)
-    names: dict[str, list[str]] = {}
-    for port in spec.ports:
-        fmu_name = mapping.get(port.name, port.name)
-        found = expand(fmu_name, info.variables)
-        if found is None:
-            (rep.problems if port.required else rep.notes).append(
-                f"{port.causality} '{fmu_name}' ({port.meaning}) is missing")
-            continue
-        size = spec.size_of(port.size, sizes)
-        if len(found) != size:
-            rep.problems.append(f"'{fmu_name}' has {len(found)} elements, the contract "
-                                f"needs {size}")
-            continue
-        var = info.variables[found[0]]
-        if var.causality != port.causality:
-            rep.problems.append(f"'{fmu_name}' is {var.causality}, the contract needs "
-                                f"{port.causality}")
-            continue
-        try:
-            f = units.factor(var.unit, port.unit or None, fmu_name)
-            unit_note = "" if f == 1.0 else f" (converted from {var.unit}, factor {f:g})"
-            if var.unit is None:
-                unit_note = " (no unit declared: assumed " + (port.unit or "1") + ")"
-            rep.ok.append(f"{port.causality} '{fmu_name}'[{size}] {port.unit}"
-                          f"{unit_note}")
-            names[port.name] = found
-        except UnitError as exc:
-            rep.problems.append(str(exc))
-    for par in spec.state_parameters:
-        if expand(mapping.get(par.name, par.name), info.variables) is None:
-            rep.notes.append(f"no parameter '{par.name}' ({par.meaning}, {par.unit}): the "
+    res = resolve(info.variables, mapping, spec, sizes)
+    for port, message in res.missing:
+        if port.causality == "parameter":
+            rep.notes.append(f"no parameter '{port.name}' ({port.meaning}, {port.unit}): the "
                              "initial state cannot be set by name")
+        else:
+            (rep.problems if port.required else rep.notes).append(message)
+    rep.problems += [message for _, message in res.problems]
+    rep.ok += [line for port, line in res.fits if port.causality != "parameter"]
+    rep.notes += res.shared()
     probe = spec.probe
-    if all(k in names for k in (probe.input, probe.position, probe.velocity)):
-        _step_response(info, spec, names, rep, step_s, seconds, mapping)
+    if all(k in res.found for k in (probe.input, probe.position, probe.velocity)):
+        _step_response(info, spec, res.portmap, rep, step_s, seconds)
     return rep
 
 
-def _simulate(info: FMUInfo, inp: str | None, probe: float, names: dict[str, list[str]],
-              spec: Contract, h: float, n_steps: int, start: dict[str, float]
+def _simulate(info: FMUInfo, pm: PortMap, inp: str | None, probe: float, spec: Contract,
+              h: float, n_steps: int, start: dict[str, float]
               ) -> tuple[np.ndarray, np.ndarray] | str:
-    """Positions and velocities over ``n_steps`` with ``inp`` held at ``probe`` (or no input),
-    from the FMU parameters ``start`` (FMU names)."""
+    """Positions and velocities (contract names and units) over ``n_steps`` with the contract
+    input ``inp`` held at ``probe`` (or no input), from the contract parameters ``start``."""
+    from .mapped import MappedComponent
+
     with FMUComponent("plant", info) as fmu:
         fmu.instantiate()
+        plant = MappedComponent("plant", fmu, pm)
         for name, value in start.items():
-            fmu.set_value(name, value)
-        fmu.connect_inputs([inp] if inp else [])
-        fmu.initialize()
-        pos = [fmu.output_names.index(n) for n in names[spec.probe.position]]
-        vel = [fmu.output_names.index(n) for n in names[spec.probe.velocity]]
-        qs, vs = [fmu.y[pos].copy()], [fmu.y[vel].copy()]
+            plant.set_value(name, value)
+        plant.connect_inputs([inp] if inp else [])
+        plant.initialize()
+        pos = [plant.output_names.index(n) for n in expand(spec.probe.position, pm.variables)]
+        vel = [plant.output_names.index(n) for n in expand(spec.probe.velocity, pm.variables)]
+        qs, vs = [plant.y[pos].copy()], [plant.y[vel].copy()]
         if inp:
-            fmu.u[:] = probe
+            plant.u[:] = probe
+        step = plant.stepper()
         for k in range(n_steps):
-            fmu.step(k * h, h)
-            if not np.all(np.isfinite(fmu.y)):
+            step(k * h, h)
+            if not np.all(np.isfinite(plant.y)):
                 return f"outputs not finite after {k + 1} steps with {inp} = {probe} N.m"
-            qs.append(fmu.y[pos].copy())
-            vs.append(fmu.y[vel].copy())
+            qs.append(plant.y[pos].copy())
+            vs.append(plant.y[vel].copy())
     return np.array(qs), np.array(vs)
 
 
-def _mapped(name: str, mapping: dict[str, str]) -> str:
-    """The FMU's name of the contract variable ``name`` (``q0[3]`` with q0 mapped)."""
-    base, bracket, rest = name.partition("[")
-    return mapping.get(base, base) + bracket + rest
-
-
-def _step_response(info: FMUInfo, spec: Contract, names: dict[str, list[str]],
-                   rep: CheckReport, h: float, seconds: float, mapping: dict[str, str]
-                   ) -> None:
+def _step_response(info: FMUInfo, spec: Contract, pm: PortMap, rep: CheckReport, h: float,
+                   seconds: float) -> None:
     """Probe each coordinate with a small torque; compare with the zero-input response so that
     gravity and passive stiffness (the plant need not start at rest) do not mask the sign."""
     n_steps = round(seconds / h)
     probe, torque = spec.probe, spec.probe.torque_nm
-    start = {_mapped(name, mapping): value for name, value in probe.start.items()}
-    missing = [n for n in start if n not in info.variables]
+    missing = [n for n in probe.start if n not in pm.parameters]
     if missing:
         rep.notes.append(f"the probe's start {', '.join(missing)} is not in the FMU (map the "
                          "contract's state parameters): those elements start at its defaults")
-    start = {n: v for n, v in start.items() if n not in missing}
-    free = _simulate(info, None, 0.0, names, spec, h, n_steps, start)
+    start = {n: v for n, v in probe.start.items() if n not in missing}
+    free = _simulate(info, pm, None, 0.0, spec, h, n_steps, start)
     if isinstance(free, str):
         rep.problems.append(free)
         return
     q_free, _ = free
-    for j, inp in enumerate(names[probe.input]):
-        out = _simulate(info, inp, torque, names, spec, h, n_steps, start)
+    for j, inp in enumerate(expand(probe.input, pm.variables)):
+        out = _simulate(info, pm, inp, torque, spec, h, n_steps, start)
         if isinstance(out, str):
             rep.problems.append(out)
             return
         q, v = out
         moved = (q[-1, j] - q_free[-1, j])
-        pos, vel = names[probe.position][j], names[probe.velocity][j]
+        pos = expand(probe.position, pm.variables)[j]
+        vel = expand(probe.velocity, pm.variables)[j]
         if moved > 0:
             rep.ok.append(f"+{torque:g} N.m on {inp} moves {pos} by {moved:+.3g} rad more "
                           f"than with no input in {seconds:g} s (positive, as the contract "

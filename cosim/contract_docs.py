@@ -47,11 +47,12 @@ def render(c: Contract) -> str:
         lines.append(f"| `{q.variable}` | {q.name} | {q.meaning} | {q.positive} | {q.zero} "
                      f"| {q.rom_min_deg:g} to {q.rom_max_deg:g} | {q.rom_source} |")
     lines += ["", f"Signs: {c.sign}", "",
-              "| port | causality | size | unit | meaning | required |",
-              "| --- | --- | --- | --- | --- | --- |"]
+              "| port | causality | size | unit | meaning | required | sources |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
     for p in c.ports:
+        sources = "" if p.causality == "output" else "several, summed" if p.sums else "one"
         lines.append(f"| `{p.name}` | {p.causality} | {_size(c, p.size)} | {p.unit} | "
-                     f"{p.meaning} | {'yes' if p.required else 'no'} |")
+                     f"{p.meaning} | {'yes' if p.required else 'no'} | {sources} |")
     if c.state_parameters:
         state = ", ".join(f"{_vector(c, s.name, s.size)} ({s.unit}, {s.meaning})"
                           for s in c.state_parameters)

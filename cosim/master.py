@@ -31,6 +31,7 @@ from .blocks import BlockComponent
 from .component import Component
 from .errors import ExocosimError
 from .fmu import FMUComponent
+from .mapped import MappedComponent
 from .plan import ComponentPlan, Plan
 
 log = logging.getLogger(__name__)
@@ -42,6 +43,7 @@ TIME_EVERY = 8
 KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
     "fmu": FMUComponent.from_plan,
     "block": BlockComponent.from_plan,
+    "mapped": MappedComponent.from_plan,   # any kind seen through a map (cosim/mapping.py)
 }
 
 

@@ -3,6 +3,10 @@
 Each function takes plain numpy arrays sampled at a uniform step; :func:`evaluate` applies the
 scenario's ``metrics:`` list to a run's DataFrame. A vector name (``planner.r``) expands to its
 elements (``planner.r[1]``, ...), one row each.
+
+Units: a metric of two signals (rmse, lag) is computed in the unit of ``a``; ``b`` is
+converted into it first (RMSE of a deg signal against a rad signal comes out in deg, right),
+and two signals of different quantities (rad against N.m) are refused with both named.
 """
 
 from __future__ import annotations
@@ -11,7 +15,8 @@ import numpy as np
 import pandas as pd
 from scipy import signal as sps
 
-from .errors import ScenarioError
+from . import units as _units
+from .errors import ScenarioError, UnitError
 
 
 def rmse(a: np.ndarray, b: np.ndarray) -> float:
@@ -79,7 +84,7 @@ def evaluate(df: pd.DataFrame, specs: list) -> pd.DataFrame:
                                 f"'{spec.b}' has {len(b_cols)}")
         for ac, bc in zip(a_cols, b_cols):
             a = window[ac].to_numpy()
-            b = window[bc].to_numpy() if bc else None
+            b = window[bc].to_numpy() * _b_factor(df, spec, ac, bc) if bc else None
             value, unit = _one(spec, a, b, dt, df.attrs.get("units", {}).get(ac))
             label = spec.name or spec.kind
             rows.append({"metric": label, "kind": spec.kind, "signal": ac, "reference": bc or "",
@@ -87,6 +92,19 @@ def evaluate(df: pd.DataFrame, specs: list) -> pd.DataFrame:
                          "unit": unit})
     return pd.DataFrame(rows, columns=["metric", "kind", "signal", "reference", "start_s",
                                        "stop_s", "value", "unit"])
+
+
+def _b_factor(df: pd.DataFrame, spec, a: str, b: str) -> float:  # noqa: ANN001
+    """The factor that turns signal ``b`` into the unit of ``a`` (1 when either is not
+    declared); a ScenarioError naming the metric when they are different quantities."""
+    known = df.attrs.get("units", {})
+    ua, ub = known.get(a), known.get(b)
+    try:
+        return _units.factor(ub, ua)
+    except UnitError as exc:
+        why = str(exc).split(";")[0]
+        raise ScenarioError(f"metric '{spec.name or spec.kind}' compares '{a}' ({ua}) with "
+                            f"'{b}' ({ub}): {why}; compare signals of one quantity") from None
 
 
 def _one(spec, a, b, dt, unit):  # noqa: ANN001, ANN202 - internal dispatch

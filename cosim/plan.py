@@ -245,8 +245,13 @@ class _Builder:
             path = ("components", name)
             seed = spec.seed if spec.seed is not None else derive_seed(self.scn.seed, name)
             try:
-                cp = (self._fmu(name, spec, path, i, seed) if spec.fmu is not None
-                      else self._block(name, spec, path, i, seed))
+                if spec.map is not None or spec.contract is not None:
+                    from .mapping import build_mapped  # contract ports onto the FMU's names
+
+                    cp = build_mapped(self, name, spec, path, i, seed)
+                else:
+                    cp = (self._fmu(name, spec, path, i, seed) if spec.fmu is not None
+                          else self._block(name, spec, path, i, seed))
             except ScenarioError as exc:  # from a layer below, not yet located
                 for pr in exc.problems:
                     self.problem(path + (("fmu",) if spec.fmu else ("block",)), pr.message)
@@ -434,8 +439,15 @@ class _Builder:
         return comp, names
 
     def connections(self, comps: dict[str, ComponentPlan]) -> list[Connection]:
+        """The scalar connections. An input driven by several connections sums them (the
+        contract port says ``sums: true``, or all but one say ``sum: true``): each extra
+        source gets an input slot of its own (cosim/mapping.py), and ``comps`` is updated."""
+        from . import mapping
+
         out: list[Connection] = []
         driven: dict[tuple[str, str], str] = {}
+        plain: dict[tuple[str, str], int] = {}
+        slots: dict[str, dict[str, int]] = {}
         for i, spec in enumerate(self.scn.connections):
             path = ("connections", i)
             src = self.endpoint(spec.src, comps, path, "output")
@@ -457,11 +469,24 @@ class _Builder:
                         self.problem(path, str(exc))
                         break
                 key = (dc, dn)
+                plain[key] = plain.get(key, 0) + (not spec.sum)
+                slot = dn
                 if key in driven:
-                    self.problem(path, f"input '{dc}.{dn}' is already driven by {driven[key]}")
-                    continue
-                driven[key] = f"{sc}.{sn}"
-                out.append(Connection(sc, sn, dc, dn, scale * spec.gain, spec.offset, su, du))
+                    if plain[key] > 1 and not mapping.port_sums(comps[dc],
+                                                                self.scn.components[dc], dn):
+                        self.problem(path, f"input '{dc}.{dn}' is already driven by "
+                                     f"{driven[key]}; to add this source to it, give the "
+                                     "connection 'sum: true' (mapping form: {from: ..., to: "
+                                     "..., sum: true})")
+                        continue
+                    n = slots.setdefault(dc, {}).get(dn, 0) + 1
+                    slots[dc][dn] = n
+                    slot = f"{dn}{mapping.SLOT}{n + 1}"
+                else:
+                    driven[key] = f"{sc}.{sn}"
+                out.append(Connection(sc, sn, dc, slot, scale * spec.gain, spec.offset, su, du))
+        for comp, extra in slots.items():
+            comps[comp] = mapping.add_sources(comps[comp], extra)
         return out
 
     def order(self, comps: dict[str, ComponentPlan], cons: list[Connection]) -> list[str]:

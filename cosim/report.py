@@ -31,11 +31,16 @@ def figures(df: pd.DataFrame, specs: list, out_dir: Path) -> list[Path]:
     units = df.attrs.get("units", {})
     for i, spec in enumerate(specs):
         fig, ax = plt.subplots(figsize=(8, 3.2))
-        for name in spec.signals:
-            for col in columns(df, name):
-                ax.plot(df.index, df[col], label=col, lw=1.0)
         cols = [c for n in spec.signals for c in columns(df, n)]
-        unit = {units.get(c) for c in cols} - {None}
+        # one panel, one unit: the first declared one; a signal of another quantity keeps its
+        # own and says so in the legend
+        ref = next((units[c] for c in cols if units.get(c)), None)
+        shown = set()
+        for col in cols:
+            f, label, shown_unit = _in_unit(units.get(col), ref, col)
+            ax.plot(df.index, df[col] * f, label=label, lw=1.0)
+            shown.add(shown_unit)
+        unit = shown - {None}
         ax.set_ylabel(spec.ylabel or (unit.pop() if len(unit) == 1 else ""))
         ax.set_xlabel("t [s]")
         ax.set_title(spec.title)
@@ -47,6 +52,17 @@ def figures(df: pd.DataFrame, specs: list, out_dir: Path) -> list[Path]:
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def _in_unit(unit: str | None, ref: str | None, col: str) -> tuple[float, str, str | None]:
+    """Factor from ``unit`` to the panel's ``ref``, the legend label and the unit shown."""
+    from .errors import UnitError
+    from .units import factor
+
+    try:
+        return factor(unit, ref), col, ref if unit is not None else None
+    except UnitError:
+        return 1.0, f"{col} [{unit}]", unit
 
 
 def write_report(result: RunResult, plan: Plan, out_dir: Path) -> Path:

@@ -54,6 +54,21 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
 
+class MapElement(_Strict):
+    """One entry of a component's ``map:`` in mapping form: the FMU's variable(s) and a gain
+    (``{name: extension_deg, gain: -1}``); a name alone may be written ``-extension_deg``."""
+
+    name: str | list[str] = Field(description="the FMU's variable, a vector's base name, or "
+                                  "a list of scalars")
+    gain: float = Field(1.0, description="multiplies the value as it passes (after the unit "
+                        "conversion); -1 flips a sign")
+
+
+#: what a contract port maps to: a name (``-name`` flips the sign), a list of names or
+#: mapping-form elements (a vector port onto scalars, element-wise), or one mapping-form entry
+MapEntry = str | MapElement | list[str | MapElement]
+
+
 class ComponentSpec(_Strict):
     """One component: exactly one of ``fmu`` (built-in name or path) and ``block``."""
 
@@ -66,6 +81,11 @@ class ComponentSpec(_Strict):
     parameters: dict[str, Any] = Field(default_factory=dict)
     seed: int | None = Field(None, description="overrides the seed derived from the scenario")
     logging: bool = Field(False, description="switch on the FMU's debug logging")
+    contract: str | None = Field(None, description="the plant contract (plant/contracts/) "
+                                 "whose ports the component shows; default: the one its "
+                                 "built-in FMU follows")
+    map: dict[str, MapEntry] | None = Field(None, description="contract port -> the FMU's "
+                                            "variables (cosim/mapping.py)")
 
     @model_validator(mode="after")
     def _one_kind(self) -> ComponentSpec:
@@ -83,6 +103,8 @@ class ConnectionSpec(_Strict):
     gain: float = 1.0
     offset: float = 0.0
     units: Literal["convert", "ignore"] = "convert"
+    #: add this source to whatever else drives the input (instead of being its only driver)
+    sum: bool = False
 
 
 def _connection(v: Any) -> Any:

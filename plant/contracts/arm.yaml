@@ -41,11 +41,11 @@ coordinates:
     rom_max_deg: 140.0
     rom_source: A (assumed, inside AAOS normal elbow flexion 0-150 deg)
 ports:
-  - {name: u, causality: input, size: n, unit: N.m, required: true,
+  - {name: u, causality: input, size: n, unit: N.m, required: true, sums: true,
      meaning: "motor torques, on the motor angles theta"}
-  - {name: tau_e, causality: input, size: n, unit: N.m, required: true,
+  - {name: tau_e, causality: input, size: n, unit: N.m, required: true, sums: true,
      meaning: "the wearer's muscle torques on the links"}
-  - {name: tau_dist, causality: input, size: n, unit: N.m, required: true,
+  - {name: tau_dist, causality: input, size: n, unit: N.m, required: true, sums: true,
      meaning: "disturbance torques on the links"}
   - {name: q, causality: output, size: n, unit: rad, required: true,
      meaning: "link (joint) angles of the active joints"}

@@ -31,13 +31,13 @@ coordinates:
     rom_max_deg: 80.0
     rom_source: AAOS normal values (extension 70, flexion 80 deg); the built-in plant's soft stops
 ports:
-  - {name: tau_exo, causality: input, size: 2, unit: N.m, required: true,
+  - {name: tau_exo, causality: input, size: 2, unit: N.m, required: true, sums: true,
      meaning: "actuator torques u_e (Eq. (2)); element i drives actuator angle theta[i] positive"}
-  - {name: tau_human, causality: input, size: 2, unit: N.m, required: true,
+  - {name: tau_human, causality: input, size: 2, unit: N.m, required: true, sums: true,
      meaning: "human torque u1, generalized, on (RUD, FE)"}
-  - {name: tau_tremor, causality: input, size: 2, unit: N.m, required: true,
+  - {name: tau_tremor, causality: input, size: 2, unit: N.m, required: true, sums: true,
      meaning: "tremor torque, generalized, on (RUD, FE)"}
-  - {name: tau_dist, causality: input, size: 2, unit: N.m, required: true,
+  - {name: tau_dist, causality: input, size: 2, unit: N.m, required: true, sums: true,
      meaning: "disturbance J_w^T w, generalized, on (RUD, FE)"}
   - {name: q, causality: output, size: 2, unit: rad, required: true,
      meaning: "(q_RUD, q_FE)"}

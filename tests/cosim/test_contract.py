@@ -148,7 +148,8 @@ def test_check_plant_with_the_arm_contract(mass_springs, capsys):
     args = ["check-plant", str(mass_springs[1]), "--contract", "arm", "--size", "n=1"]
     args += [a for k, v in ARM_MAP.items() for a in ("--map", f"{k}={v}")]
     notes = check_plant(mass_springs[1], "arm", ARM_MAP, sizes={"n": 1}).notes
-    assert notes == ["the probe's start x0[2], x0[3] is not in the FMU (map the contract's "
+    assert notes == ["u, tau_e, tau_dist all drive 'f': they add",
+                     "the probe's start q0[2], q0[3] is not in the FMU (map the contract's "
                      "state parameters): those elements start at its defaults"]
     assert main(args) == 0
     assert "contract 'arm': fits" in capsys.readouterr().out
