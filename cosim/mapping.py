@@ -197,10 +197,8 @@ def _port(port: Port, entry: Any, variables: dict[str, Variable], res: Resolutio
     for name, gain in elems:
         found = expand(name, variables)
         if found is None:
-            if entry is None or port.causality == "":
-                why = f"{port.causality or 'variable'} '{name}'"
-            else:
-                why = f"'{name}' (mapped from {port.name})"
+            why = (f"{port.causality} '{name}'" if entry is None
+                   else f"'{name}' (mapped from {port.name})")
             res.missing.append((port, f"{why}{' (' + port.meaning + ')' if port.meaning else ''}"
                                 " is missing" + _closest(name, variables)))
             return None
@@ -449,9 +447,11 @@ def build_mapped(b: Any, name: str, spec: Any, path: tuple, index: int, seed: in
     except MapError as exc:
         b.problem(path + ("map", exc.key) if exc.key else path + ("map",), str(exc))
         return None
-    for key, msg in res.problems:
+    wrong = res.problems + [(port.name, msg) for port, msg in res.missing
+                            if port.name in entries]     # a contract port the FMU lacks is ok
+    for key, msg in wrong:
         b.problem(path + ("map", key) if key in entries else path + ("map",), msg)
-    if res.problems:
+    if wrong:
         return None
     starts = dict(cp.start_values)
     for pname, value in held.items():

@@ -30,3 +30,16 @@ def test_fmus(tmp_path_factory) -> dict[str, Path]:
 def blocks_file() -> str:
     """Path of the test blocks module, for 'file.py:Class' references in scenarios."""
     return str(Path(__file__).parent / "blocks_for_tests.py")
+
+
+@pytest.fixture(scope="session")
+def lab_wrist(tmp_path_factory) -> Path:
+    """The "lab's own wrist" FMU (fmu_src/exo_test_lab_wrist.py): our Exudyn wrist with other
+    names, degrees, ulnar deviation positive and one generalized torque input per axis."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lab_plant", Path(__file__).parent
+                                                  / "lab_plant.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.build(tmp_path_factory.mktemp("lab_wrist"))
