@@ -1,5 +1,6 @@
-"""``exocosim`` command line: run, validate, inspect, build-fmus. Thin: handlers call library
-functions and turn exceptions into messages and exit codes.
+"""``exocosim`` command line: run, validate, inspect, check-plant, export-ssp, build-fmus.
+Thin: handlers call library functions and turn exceptions into messages and exit codes. A
+scenario argument may be a YAML file or an SSP archive (``.ssp``).
 
 Exit codes: 0 success; 1 the run stopped early (FMU or block error; results kept); 2 bad
 input (scenario, FMU file, arguments); 130 interrupted by Ctrl-C (results kept).
@@ -60,6 +61,12 @@ def _parser() -> argparse.ArgumentParser:
                    "port (q=-ulnar_deg,flexion_deg; a leading - flips the sign); repeatable")
     c.add_argument("--size", action="append", default=[], metavar="NAME=N",
                    help="a named size of the contract, e.g. n=5 active joints (repeatable)")
+
+    e = sub.add_parser("export-ssp", help="write a scenario's FMU system as an SSP archive")
+    e.add_argument("scenario", type=Path)
+    e.add_argument("out", type=Path, help="the .ssp file to write")
+    e.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="COMP.PARAM=VALUE")
 
     k = sub.add_parser("compare", help="the metrics of several run folders side by side")
     k.add_argument("runs", nargs="+", type=Path)
@@ -201,6 +208,18 @@ def _check_plant(args: argparse.Namespace) -> int:
     return 0 if report.passed else 1
 
 
+def _export_ssp(args: argparse.Namespace) -> int:
+    from .api import plan_scenario
+    from .ssp_export import export_ssp
+
+    rep = export_ssp(plan_scenario(args.scenario, list(args.overrides)), args.out)
+    print(f"{rep.path}: {len(rep.components)} FMU components ({', '.join(rep.components)}), "
+          f"{rep.connections} connections, files: {', '.join(rep.fmus)}")
+    for note in rep.notes:
+        print(f"note: {note}")
+    return 0
+
+
 def _compare(args: argparse.Namespace) -> int:
     from .report import compare
 
@@ -238,7 +257,7 @@ def _build_fmus(args: argparse.Namespace) -> int:
 
 
 _COMMANDS = {"run": _run, "validate": _validate, "inspect": _inspect, "sweep": _sweep,
-             "check-plant": _check_plant, "compare": _compare,
+             "check-plant": _check_plant, "export-ssp": _export_ssp, "compare": _compare,
              "build-fmus": _build_fmus}
 
 if __name__ == "__main__":

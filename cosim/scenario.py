@@ -8,7 +8,8 @@ each with file, line and field, before anything runs (:class:`~cosim.errors.Scen
 Include and override rules (documented for users in the README):
 
 * ``include: base.yaml`` (or a list) loads those files first, relative to the including file;
-  the including file's keys are merged on top. Mappings merge key by key, recursively; lists
+  the including file's keys are merged on top. An included (or run) ``.ssp`` archive is read
+  as scenario data by cosim/ssp_import.py. Mappings merge key by key, recursively; lists
   and scalars replace, ``null`` deletes a key (JSON merge patch, RFC 7386). So a figure
   variant states only what differs, usually a few parameters. ``remove_connections`` and
   ``add_connections`` in an including file edit the included connection list instead of
@@ -285,6 +286,10 @@ def _read_with_includes(path: Path, stack: tuple[Path, ...] = ()) -> tuple[dict,
     if path in stack:
         chain = " -> ".join(str(p) for p in stack + (path,))
         raise ScenarioError(Problem(str(path), None, "include", f"include cycle: {chain}"))
+    if path.suffix.lower() in (".ssp", ".ssd"):   # an SSP system as scenario data
+        from .ssp_import import read_ssp
+
+        return read_ssp(path)
     data, where = _read_yaml(path)
     if not isinstance(data, dict):
         raise ScenarioError(Problem(str(path), 1, "", "a scenario must be a mapping of fields"))

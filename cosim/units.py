@@ -93,3 +93,13 @@ def seconds(value: object, where: str = "") -> float:
         at = f" ({where})" if where else ""
         raise UnitError(f"expected a duration such as '4 ms' or 0.004{at}, found {value!r}")
     return float(out)
+
+
+def si(unit: str) -> tuple[str, float]:
+    """The SI spelling of ``unit``'s quantity and the factor to it: ``deg`` -> ``("rad",
+    pi/180)``, ``N.mm`` -> ``("N.m", 1e-3)``. Raises UnitError for an unknown unit."""
+    if unit not in _UNITS:
+        raise UnitError(f"unknown unit '{unit}'; known units: {', '.join(sorted(_UNITS))}")
+    dim, f = _UNITS[unit]
+    name = next(k for k, (d, g) in _UNITS.items() if d == dim and g == 1.0)
+    return name, f
