@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from . import units
-from .errors import ExocosimError, UnitError
+from .errors import ExocosimError, Problem, UnitError
 from .fmu import Variable
 from .plan import ComponentPlan, expand
 
@@ -375,9 +375,36 @@ def add_sources(cp: ComponentPlan, extra: dict[str, int]) -> MappedPlan:
     return mapped_plan(cp, with_slots(pm, extra))
 
 
-def sums(cp: ComponentPlan, name: str) -> bool:
-    """Whether input ``name`` of ``cp`` accepts several sources by its contract."""
-    return isinstance(cp, MappedPlan) and name in cp.portmap.sums
+class Sources:
+    """Who drives each input, while the plan resolves the connections: an input may have
+    several sources when its contract port sums them, or when all its connections but one
+    say ``sum: true``; each extra source gets a slot of its own (``u[1]#2``)."""
+
+    def __init__(self, comps: dict[str, ComponentPlan], specs: dict[str, Any]):
+        self.comps, self.specs = comps, specs
+        self.first: dict[tuple[str, str], str] = {}
+        self.plain: dict[tuple[str, str], int] = {}
+        self.extra: dict[str, dict[str, int]] = {}
+
+    def add(self, src: str, comp: str, var: str, summed: bool) -> str | Problem:
+        """The input slot for the connection ``src -> comp.var``, or why it is refused."""
+        key = (comp, var)
+        self.plain[key] = self.plain.get(key, 0) + (not summed)
+        if key not in self.first:
+            self.first[key] = src
+            return var
+        if self.plain[key] > 1 and not port_sums(self.comps[comp], self.specs[comp], var):
+            return Problem("", None, "", f"input '{comp}.{var}' is already driven by "
+                           f"{self.first[key]}; to add this source to it, give the connection "
+                           "'sum: true' (mapping form: {from: ..., to: ..., sum: true})")
+        n = self.extra.setdefault(comp, {}).get(var, 0) + 1
+        self.extra[comp][var] = n
+        return f"{var}{SLOT}{n + 1}"
+
+    def apply(self, comps: dict[str, ComponentPlan]) -> None:
+        """Give the components with extra sources their slots (wrapped where they are not)."""
+        for comp, extra in self.extra.items():
+            comps[comp] = add_sources(comps[comp], extra)
 
 
 def _entry_text(entry: Any) -> str:

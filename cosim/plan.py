@@ -439,15 +439,12 @@ class _Builder:
         return comp, names
 
     def connections(self, comps: dict[str, ComponentPlan]) -> list[Connection]:
-        """The scalar connections. An input driven by several connections sums them (the
-        contract port says ``sums: true``, or all but one say ``sum: true``): each extra
-        source gets an input slot of its own (cosim/mapping.py), and ``comps`` is updated."""
-        from . import mapping
+        """The scalar connections. An input driven by several connections sums them
+        (:class:`cosim.mapping.Sources`: each extra source gets its own input slot)."""
+        from .mapping import Sources
 
         out: list[Connection] = []
-        driven: dict[tuple[str, str], str] = {}
-        plain: dict[tuple[str, str], int] = {}
-        slots: dict[str, dict[str, int]] = {}
+        sources = Sources(comps, self.scn.components)
         for i, spec in enumerate(self.scn.connections):
             path = ("connections", i)
             src = self.endpoint(spec.src, comps, path, "output")
@@ -468,25 +465,12 @@ class _Builder:
                     except units.UnitError as exc:
                         self.problem(path, str(exc))
                         break
-                key = (dc, dn)
-                plain[key] = plain.get(key, 0) + (not spec.sum)
-                slot = dn
-                if key in driven:
-                    if plain[key] > 1 and not mapping.port_sums(comps[dc],
-                                                                self.scn.components[dc], dn):
-                        self.problem(path, f"input '{dc}.{dn}' is already driven by "
-                                     f"{driven[key]}; to add this source to it, give the "
-                                     "connection 'sum: true' (mapping form: {from: ..., to: "
-                                     "..., sum: true})")
-                        continue
-                    n = slots.setdefault(dc, {}).get(dn, 0) + 1
-                    slots[dc][dn] = n
-                    slot = f"{dn}{mapping.SLOT}{n + 1}"
-                else:
-                    driven[key] = f"{sc}.{sn}"
+                slot = sources.add(f"{sc}.{sn}", dc, dn, spec.sum)
+                if isinstance(slot, Problem):
+                    self.problem(path, slot.message)
+                    continue
                 out.append(Connection(sc, sn, dc, slot, scale * spec.gain, spec.offset, su, du))
-        for comp, extra in slots.items():
-            comps[comp] = mapping.add_sources(comps[comp], extra)
+        sources.apply(comps)
         return out
 
     def order(self, comps: dict[str, ComponentPlan], cons: list[Connection]) -> list[str]:
