@@ -94,7 +94,9 @@ class MappedComponent:
         return False
 
     def select_outputs(self, names: list[str]) -> None:
-        """All inner outputs stay read (the map needs them); accepted for the protocol."""
+        """The inner component reads only the outputs behind ``names``."""
+        need = {self.pm.outputs[o][0] for o in names}
+        self.inner.select_outputs([n for n in self.inner.output_names if n in need])
 
     # -- values ------------------------------------------------------------------------------
     def _push(self) -> None:

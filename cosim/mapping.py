@@ -39,8 +39,9 @@ from typing import TYPE_CHECKING, Any
 
 from . import units
 from .errors import ExocosimError, Problem, UnitError
-from .fmu import Variable
+from .fmu_info import Variable
 from .plan import ComponentPlan, expand
+from .signal_types import SIGNAL_KINDS
 
 if TYPE_CHECKING:
     from .contract import Contract
@@ -161,9 +162,10 @@ def elements(entry: Any) -> tuple[list[tuple[str, float]], bool]:
 
 
 def resolve(variables: dict[str, Variable], entries: dict[str, Any] | None,
-            contract: Contract | None = None, sizes: dict[str, int] | None = None
-            ) -> Resolution:
-    """Resolve ``entries`` (a component's ``map:``) against the FMU's ``variables``.
+            contract: Contract | None = None, sizes: dict[str, int] | None = None,
+            signals: tuple[list[str], list[str]] | None = None) -> Resolution:
+    """Resolve ``entries`` (a component's ``map:``) against the FMU's ``variables``, whose
+    connectable inputs and outputs are ``signals`` (default: those of a signal kind).
 
     With a contract every port is looked up, under the mapped names or its own; without,
     only the map's keys are ports. Raises :class:`MapError` for a key the contract lacks."""
@@ -184,7 +186,10 @@ def resolve(variables: dict[str, Variable], entries: dict[str, Any] | None,
         got = _port(port, entries.get(port.name), variables, res)
         if got is not None:
             mapped[port.name] = got
-    res.portmap = _face(ports, mapped, variables)
+    if signals is None:
+        signals = tuple([n for n, v in variables.items() if v.causality == c
+                         and v.kind in SIGNAL_KINDS] for c in ("input", "output"))
+    res.portmap = _face(ports, mapped, variables, signals)
     return res
 
 
@@ -222,7 +227,7 @@ def _port(port: Port, entry: Any, variables: dict[str, Variable], res: Resolutio
                                  f"map '{port.name}': '{name}' is {var.causality}, "
                                  f"'{inner[0][0]}' {causality}: one port has one causality"))
             return None
-        if var.type != "Real":
+        if var.kind != "Real":
             res.problems.append((port.name, f"'{name}' is {var.type}; only Real variables "
                                  "are mapped"))
             return None
@@ -257,7 +262,7 @@ def _port(port: Port, entry: Any, variables: dict[str, Variable], res: Resolutio
 
 
 def _face(ports: list[Port], mapped: dict[str, list[tuple[str, str, float]]],
-          variables: dict[str, Variable]) -> PortMap:
+          variables: dict[str, Variable], signals: tuple[list[str], list[str]]) -> PortMap:
     """The outer variables: the mapped ports, then the FMU's own variables that stay visible."""
     by_port = {p.name: p for p in ports}
     outer_vars: dict[str, Variable] = {}
@@ -294,16 +299,17 @@ def _face(ports: list[Port], mapped: dict[str, list[tuple[str, str, float]]],
             else:
                 params[outer] = (inner, f)
                 driven.add(inner)
+    ins, outs = set(signals[0]), set(signals[1])
     for name, var in variables.items():         # the FMU's own names, where free
         if name in outer_vars or (name in driven and var.causality != "output"):
             continue
         outer_vars[name] = var
-        if var.causality == "input" and var.type == "Real":
+        if name in ins:
             inputs[name] = (name, 1.0)
-        elif var.causality == "output" and var.type == "Real":
+        elif name in outs:
             outputs[name] = (name, 1.0)
         elif var.causality not in ("output", "input"):
-            params[name] = (name, 1.0 if var.type == "Real" else None)
+            params[name] = (name, 1.0 if var.kind == "Real" else None)
     pm = PortMap(outer_vars, inputs, outputs, params, frozenset(sums))
     return _with_dependencies(pm)
 
@@ -326,7 +332,7 @@ def _with_dependencies(pm: PortMap) -> PortMap:
 def identity(variables: dict[str, Variable], output_names: list[str],
              input_names: list[str]) -> PortMap:
     """The face of a component without a map: every variable under its own name."""
-    params = {n: (n, 1.0 if v.type == "Real" else None) for n, v in variables.items()
+    params = {n: (n, 1.0 if v.kind == "Real" else None) for n, v in variables.items()
               if v.causality not in ("input", "output")}
     return PortMap(dict(variables), {n: (n, 1.0) for n in input_names},
                    {n: (n, 1.0) for n in output_names}, params)
@@ -470,7 +476,7 @@ def build_mapped(b: Any, name: str, spec: Any, path: tuple, index: int, seed: in
     sizes = {k: v for k, v in spec.parameters.items()
              if contract is not None and k in contract.sizes and isinstance(v, int)}
     try:
-        res = resolve(cp.variables, entries, contract, sizes)
+        res = resolve(cp.variables, entries, contract, sizes, (cp.input_names, cp.output_names))
     except MapError as exc:
         b.problem(path + ("map", exc.key) if exc.key else path + ("map",), str(exc))
         return None

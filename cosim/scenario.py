@@ -87,6 +87,12 @@ class ComponentSpec(_Strict):
                                  "built-in FMU follows")
     map: dict[str, MapEntry] | None = Field(None, description="contract port -> the FMU's "
                                             "variables (cosim/mapping.py)")
+    interface: Literal["auto", "co-simulation", "model-exchange"] = Field(
+        "auto", description="which interface of the FMU runs; auto: co-simulation if the FMU "
+        "has it, else model exchange")
+    tolerance: float | None = Field(None, gt=0, lt=1, description="model exchange: relative "
+                                    "tolerance of the integrator (default: the FMU's default "
+                                    "experiment, else 1e-6)")
 
     @model_validator(mode="after")
     def _one_kind(self) -> ComponentSpec:

@@ -9,6 +9,19 @@ import pytest
 SRC = Path(__file__).parent / "fmu_src"
 
 
+def _module(name: str, file: str):  # noqa: ANN202 - a test helper module
+    """The module in this folder's ``file``, imported once (the tests are not a package)."""
+    import importlib.util
+    import sys
+
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, Path(__file__).parent / file)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # dataclasses look their module up
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
 def _build(script: str, dest: Path) -> Path:
     from pythonfmu import FmuBuilder
 
@@ -33,13 +46,24 @@ def blocks_file() -> str:
 
 
 @pytest.fixture(scope="session")
+def c_fmu(tmp_path_factory):
+    """``c_fmu(name, version)``: path of a test C FMU of tests/cosim/c_fmus.py, built once per
+    session into pytest's temporary folder."""
+    build = _module("exocosim_test_c_fmus", "c_fmus.py").build
+    dest = tmp_path_factory.mktemp("c_fmus")
+    built: dict[tuple[str, str], Path] = {}
+
+    def get(name: str, version: str) -> Path:
+        if (name, version) not in built:
+            built[(name, version)] = build(name, version, dest)
+        return built[(name, version)]
+
+    return get
+
+
+@pytest.fixture(scope="session")
 def lab_wrist(tmp_path_factory) -> Path:
     """The "lab's own wrist" FMU (fmu_src/exo_test_lab_wrist.py): our Exudyn wrist with other
     names, degrees, ulnar deviation positive and one generalized torque input per axis."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("lab_plant", Path(__file__).parent
-                                                  / "lab_plant.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.build(tmp_path_factory.mktemp("lab_wrist"))
+    return _module("exocosim_test_lab_plant", "lab_plant.py").build(
+        tmp_path_factory.mktemp("lab_wrist"))
