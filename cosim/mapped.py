@@ -5,12 +5,14 @@ own variables inside, and inputs that sum.
 component (``inner``). Per step it computes the inner inputs from the outer ones,
 ``inner.u = A @ u_all``, with ``A[i, o]`` the factor of outer input ``o`` on inner input ``i``
 (several outer inputs on one inner input add), steps the inner component, and writes the
-outer outputs ``y = f * inner_y[idx]``. ``u_all`` holds the connected outer inputs first (the
+outer outputs ``y = B @ inner_y`` (``B[o, i]``: the factor of inner output ``i`` on outer
+output ``o``). ``u_all`` holds the connected outer inputs first (the
 master's ``u`` is a view of that prefix) and then the unconnected ones, which keep their
 start values or what an event set. Every inner input that the map reaches is set each step.
 
-Cost: one small matrix-vector product and one take per step (a few microseconds), paid only
-by components that have a map or summed inputs.
+Cost: two small matrix-vector products per step, and the master's gather into ``u`` (the
+wrapper does not read the signal vector in place): about 6 us per mapped component and step
+(benchmarks/bench_mapping.py), paid only by components with a map or summed inputs.
 """
 
 from __future__ import annotations
@@ -35,10 +37,12 @@ class MappedComponent:
         self.y = np.zeros(len(self.output_names))
         self.u = np.zeros(0)
         pos = {n: i for i, n in enumerate(inner.output_names)}
-        self._out_idx = np.array([pos[pm.outputs[o][0]] for o in self.output_names],
-                                 dtype=np.intp)
-        self._out_f = np.array([pm.outputs[o][1] for o in self.output_names])
-        self._scaled = not np.all(self._out_f == 1.0)
+        # y = B @ inner_y: one small product does the take and the factors at once (about
+        # 1.3 us here, where np.take(..., out=) alone costs 2.5-4 us on arrays this small)
+        self._B = np.zeros((len(self.output_names), len(inner.output_names)))
+        for i, o in enumerate(self.output_names):
+            inner_name, f = pm.outputs[o]
+            self._B[i, pos[inner_name]] = f
         self._inner_y = np.zeros(len(inner.output_names))
         inner.bind_outputs(self._inner_y)
         self._u_all = np.zeros(0)
@@ -105,9 +109,7 @@ class MappedComponent:
             self.inner.u[self._keep] = self._kept
 
     def _pull(self) -> None:
-        np.take(self._inner_y, self._out_idx, out=self.y)
-        if self._scaled:
-            self.y *= self._out_f
+        np.dot(self._B, self._inner_y, out=self.y)
 
     def set_value(self, name: str, value: Any) -> None:
         """An outer input (held from now on) or parameter (set inside through the map)."""
@@ -127,17 +129,14 @@ class MappedComponent:
         inner_step = self.inner.stepper()
         A, u_all, inner_u = self._A, self._u_all, self.inner.u
         keep, kept = (self._keep, self._kept) if self._keep.any() else (None, None)
-        iy, idx, f, y = self._inner_y, self._out_idx, self._out_f, self.y
-        scaled, dot, take, mul = self._scaled, np.dot, np.take, np.multiply
+        B, iy, y, dot = self._B, self._inner_y, self.y, np.dot
 
         def step(t: float, dt: float) -> None:
             dot(A, u_all, out=inner_u)
             if keep is not None:
                 inner_u[keep] = kept
             inner_step(t, dt)
-            take(iy, idx, out=y)
-            if scaled:
-                mul(y, f, out=y)
+            dot(B, iy, out=y)
 
         return step
 
