@@ -159,3 +159,37 @@ def test_parameters_by_contract_names_are_converted(lab_wrist):
     starts = plan.components["plant"].inner.start_values
     assert starts["ulnar0_deg"] == pytest.approx(-math.degrees(0.1), rel=1e-15)
     assert starts["flexion0_deg"] == pytest.approx(10.0, rel=1e-15)
+
+
+def test_a_builtin_plants_contract_lets_its_torques_sum():
+    """wrist_plant follows the wrist contract, whose torque inputs sum: a second source into
+    tau_human needs no 'sum: true'; the plant is then seen through an identity map."""
+    scn = {"name": "s", "duration": 0.004, "components": {
+        "plant": {"fmu": "wrist_plant"}, "tremor": {"fmu": "tremor"},
+        "tremor2": {"fmu": "tremor", "seed": 5}},
+        "connections": ["tremor.tau -> plant.tau_human", "tremor2.tau -> plant.tau_human",
+                        "tremor.disturbance -> plant.tau_dist",
+                        "tremor2.disturbance -> plant.tau_tremor"]}
+    plan = plan_scenario(scn)
+    assert plan.components["plant"].kind == "mapped"
+    assert "tremor2.tau[2] -> plant.tau_human[2]#2" in plan.describe()
+    scn["components"]["plant"] = {"fmu": str(plan.components["plant"].fmu_info.path)}
+    with pytest.raises(ScenarioError, match="already driven by tremor.tau"):
+        plan_scenario(scn)                         # a file path follows no contract
+
+
+def test_two_sources_summed_into_tau_human_move_the_wrist_as_the_plant_sums_them():
+    """Oracle: the plant itself adds tau_human and tau_tremor (Eq. (1)); two tremors summed
+    into tau_human by the master must move the wrist as one on each input does."""
+    def run(second: str) -> np.ndarray:
+        return simulate({
+            "name": "s", "duration": 0.3, "components": {
+                "plant": {"fmu": "wrist_plant"}, "tremor": {"fmu": "tremor"},
+                "tremor2": {"fmu": "tremor", "seed": 5,
+                            "parameters": {"amplitude_nm": 0.3}}},
+            "connections": ["tremor.tau -> plant.tau_human", f"tremor2.tau -> {second}"],
+            "record": ["plant.q"]}).signals.to_numpy()
+
+    summed, apart = run("plant.tau_human"), run("plant.tau_tremor")
+    assert np.ptp(summed) > 1e-3                    # the torques do move it
+    np.testing.assert_allclose(summed, apart, rtol=0, atol=1e-12)
