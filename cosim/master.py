@@ -35,6 +35,7 @@ from .blocks import BlockComponent
 from .component import Component
 from .errors import ExocosimError, Terminated
 from .fmu import FMUComponent
+from .mapped import MappedComponent
 from .me import MEComponent
 from .plan import ComponentPlan, Plan
 
@@ -48,6 +49,7 @@ KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
     "fmu": FMUComponent.from_plan,
     "me": MEComponent.from_plan,
     "block": BlockComponent.from_plan,
+    "mapped": MappedComponent.from_plan,   # any kind seen through a map (cosim/mapping.py)
 }
 
 

@@ -9,6 +9,19 @@ import pytest
 SRC = Path(__file__).parent / "fmu_src"
 
 
+def _module(name: str, file: str):  # noqa: ANN202 - a test helper module
+    """The module in this folder's ``file``, imported once (the tests are not a package)."""
+    import importlib.util
+    import sys
+
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, Path(__file__).parent / file)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # dataclasses look their module up
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
 def _build(script: str, dest: Path) -> Path:
     from pythonfmu import FmuBuilder
 
@@ -36,15 +49,7 @@ def blocks_file() -> str:
 def c_fmu(tmp_path_factory):
     """``c_fmu(name, version)``: path of a test C FMU of tests/cosim/c_fmus.py, built once per
     session into pytest's temporary folder."""
-    import importlib.util
-    import sys
-
-    spec = importlib.util.spec_from_file_location("exocosim_test_c_fmus",
-                                                  Path(__file__).parent / "c_fmus.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    build = module.build
+    build = _module("exocosim_test_c_fmus", "c_fmus.py").build
     dest = tmp_path_factory.mktemp("c_fmus")
     built: dict[tuple[str, str], Path] = {}
 
@@ -54,3 +59,11 @@ def c_fmu(tmp_path_factory):
         return built[(name, version)]
 
     return get
+
+
+@pytest.fixture(scope="session")
+def lab_wrist(tmp_path_factory) -> Path:
+    """The "lab's own wrist" FMU (fmu_src/exo_test_lab_wrist.py): our Exudyn wrist with other
+    names, degrees, ulnar deviation positive and one generalized torque input per axis."""
+    return _module("exocosim_test_lab_plant", "lab_plant.py").build(
+        tmp_path_factory.mktemp("lab_wrist"))
