@@ -77,13 +77,23 @@ class Study:
         folder.mkdir(parents=True)
         return folder
 
-    def episode(self, overrides: list[str], out: Path, progress: bool | None = False) -> Any:
-        """Run the episode scenario once with the command line's overrides, then
-        ``overrides`` (``name=...``, ``duration=...`` and parameters alike), written as a run
-        folder under ``out``. Returns the :class:`cosim.api.Run`."""
+    def episode(self, overrides: list[str], out: Path, progress: bool | None = False,
+                source: str | Path | None = None) -> Any:
+        """Run the episode scenario (or another scenario file, ``source``, relative to the
+        study's file) once with the command line's overrides, then ``overrides``
+        (``name=...``, ``duration=...`` and parameters alike), written as a run folder under
+        ``out``. Returns the :class:`cosim.api.Run`."""
         from .api import run
 
-        return run(self.source, [*self.overrides, *overrides], out=out, progress=progress)
+        return run(self.resolve(source) if source is not None else self.source,
+                   [*self.overrides, *overrides], out=out, progress=progress)
+
+    def resolve(self, path: str | Path) -> Path:
+        """A path named in the study's parameters, relative to the study's scenario file."""
+        path = Path(path)
+        if path.is_absolute() or isinstance(self.source, dict):
+            return path
+        return Path(self.source).parent / path
 
 
 def resolve_study(spec: dict[str, Any], where: str = "study") -> type[Study]:
