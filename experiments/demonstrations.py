@@ -46,9 +46,10 @@ def write_intention(demo: Demonstration, path: Path, lead_in_s: float = LEAD_IN_
 
 
 def record_healthy(study: Study, intentions: list[Demonstration], folder: Path,
-                   scenario: str | Path) -> list[Demonstration]:
-    """Run ``scenario`` (a transparent-mode episode) once per intention and return what the
-    arm did during each repetition as a :class:`Demonstration` (q, qd, tau_o at 250 Hz)."""
+                   scenario: str | Path | None = None) -> list[Demonstration]:
+    """Run ``scenario`` (a transparent-mode episode, relative to the study's file; None: the
+    study's own scenario) once per intention and return what the arm did during each
+    repetition as a :class:`Demonstration` (q, qd, tau_o at 250 Hz)."""
     demos = []
     for i, intent in enumerate(intentions):
         table = folder / "intentions" / f"{intent.name}.csv"
@@ -100,7 +101,7 @@ class HealthyDemonstrations(Study):
         p = self.p
         folder = self.folder(out)
         intentions = healthy_demonstrations(p.subjects, p.repetitions, p.seed, p.task)
-        demos = record_healthy(self, intentions, folder, self.source)
+        demos = record_healthy(self, intentions, folder)
         write_demonstrations(demos, folder / "demonstrations.parquet")
         order = interleave(demos, p.subjects)
         train, held = order[: p.n_train], order[p.n_train:]
