@@ -20,8 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from cosim.study import Study, StudyParams, StudyResult
-from planners.demos import (Demonstration, ReachTask, healthy_demonstrations, resample,
-                            stack_phase, write_demonstrations)
+from planners.demos import (
+    Demonstration,
+    ReachTask,
+    from_signals,
+    healthy_demonstrations,
+    resample,
+    stack_phase,
+    write_demonstrations,
+)
 from planners.promp import ProMP
 
 log = logging.getLogger(__name__)
@@ -49,7 +56,7 @@ def record_healthy(study: Study, intentions: list[Demonstration], folder: Path,
                    scenario: str | Path | None = None) -> list[Demonstration]:
     """Run ``scenario`` (a transparent-mode episode, relative to the study's file; None: the
     study's own scenario) once per intention and return what the arm did during each
-    repetition as a :class:`Demonstration` (q, qd, tau_o at 250 Hz)."""
+    repetition as a :class:`Demonstration` (q, qd, tau_o at 1 kHz)."""
     demos = []
     for i, intent in enumerate(intentions):
         table = folder / "intentions" / f"{intent.name}.csv"
@@ -60,24 +67,10 @@ def record_healthy(study: Study, intentions: list[Demonstration], folder: Path,
         if not run.result.complete:
             raise RuntimeError(f"demonstration {intent.name}: the episode stopped at "
                                f"t = {run.result.stopped_at:g} s: {run.result.error}")
-        demos.append(cut(run.result.signals, intent.name, LEAD_IN_S,
-                         LEAD_IN_S + intent.duration_s, intent.n))
+        demos.append(from_signals(run.result.signals, n=intent.n, start_s=LEAD_IN_S,
+                                  stop_s=LEAD_IN_S + intent.duration_s, name=intent.name))
         log.info("demonstration %d/%d (%s) recorded", i + 1, len(intentions), intent.name)
     return demos
-
-
-def cut(signals, name: str, t0: float, t1: float, n: int, every_s: float = 0.004
-        ) -> Demonstration:  # noqa: ANN001 - a signals DataFrame indexed by t
-    """The plant's q, qd, tau_o over [t0, t1] of a run, sampled every ``every_s``, as a
-    demonstration starting at t = 0."""
-    t = signals.index.to_numpy()
-    k = np.flatnonzero((t >= t0 - 1e-9) & (t <= t1 + 1e-9))
-    k = k[:: max(1, int(round(every_s / (t[1] - t[0]))))]
-
-    def cols(base: str) -> np.ndarray:
-        return signals[[f"plant.{base}[{i}]" for i in range(1, n + 1)]].to_numpy()[k]
-
-    return Demonstration(t[k] - t[k[0]], cols("q"), cols("qd"), cols("tau_o"), name)
 
 
 def fit_promp(demos: list[Demonstration], n_basis: int = 15) -> ProMP:
