@@ -59,6 +59,7 @@ class Study:
         self.source = source
         self.overrides = list(overrides)
         self.name = name
+        self._seen: set = set()
 
     def run(self, out: Path, progress: bool | None = None) -> StudyResult:
         raise NotImplementedError(f"{type(self).__name__}.run is not implemented")
@@ -83,10 +84,21 @@ class Study:
         study's file) once with the command line's overrides, then ``overrides``
         (``name=...``, ``duration=...`` and parameters alike), written as a run folder under
         ``out``. Returns the :class:`cosim.api.Run`."""
+        import logging
+
         from .api import run
 
-        return run(self.resolve(source) if source is not None else self.source,
-                   [*self.overrides, *overrides], out=out, progress=progress)
+        src = self.resolve(source) if source is not None else self.source
+        api_log = logging.getLogger("cosim.api")
+        quiet = src in self._seen         # the plan's warnings were shown for the first run
+        self._seen.add(src)
+        level = api_log.level
+        if quiet:
+            api_log.setLevel(logging.ERROR)
+        try:
+            return run(src, [*self.overrides, *overrides], out=out, progress=progress)
+        finally:
+            api_log.setLevel(level)
 
     def resolve(self, path: str | Path) -> Path:
         """A path named in the study's parameters, relative to the study's scenario file."""

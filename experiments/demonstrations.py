@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.study import Study, StudyParams, StudyResult
+from experiments import figures
 from planners.demos import (
     Demonstration,
     ReachTask,
@@ -101,6 +102,10 @@ class HealthyDemonstrations(Study):
         promp = fit_promp(train)
         promp.save(folder / "promp_healthy.npz")
         q_held = np.stack([resample(d).q for d in held]) if held else None
+        figures.promp_band(folder / "fig8_promp.png", {"healthy ProMP": promp},
+                           list(q_held) if q_held is not None else [],
+                           demo_label="held-out demonstrations",
+                           title=f"Paper B, Fig. 8: ProMP of {len(train)} healthy demonstrations")
         lines = [f"{len(demos)} demonstrations in {folder / 'demonstrations.parquet'}",
                  f"ProMP from {len(train)} (EM: {promp.iterations} iterations)"]
         if q_held is not None:
