@@ -90,8 +90,9 @@ class Study:
 
         src = self.resolve(source) if source is not None else self.source
         api_log = logging.getLogger("cosim.api")
-        quiet = src in self._seen         # the plan's warnings were shown for the first run
-        self._seen.add(src)
+        key = repr(src)
+        quiet = key in self._seen         # the plan's warnings were shown for the first run
+        self._seen.add(key)
         level = api_log.level
         if quiet:
             api_log.setLevel(logging.ERROR)
