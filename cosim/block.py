@@ -87,6 +87,21 @@ class OldStyleBlockError(TypeError):
     """A block written against the old interface (ports declared in ``setup()``)."""
 
 
+def file_path(value: str, info: Any, what: str = "file", must_exist: bool = True) -> str:
+    """For a Params field validator: a file named by a scenario, relative to the scenario
+    file's folder (the ``base_dir`` the plan passes as validation context; the current folder
+    without one), returned absolute. A missing file is a ``ValueError`` naming it."""
+    from pathlib import Path
+
+    path = Path(value).expanduser()
+    base = (getattr(info, "context", None) or {}).get("base_dir")
+    if not path.is_absolute() and base is not None:
+        path = Path(base) / path
+    if must_exist and not path.is_file():
+        raise ValueError(f"{what} file '{value}' not found (looked for {path})")
+    return str(path.resolve()) if path.exists() else str(path)
+
+
 def tunable(default: Any = ..., **field_kwargs: Any) -> Any:
     """A pydantic ``Field`` that scenario events may change during a run."""
     extra = dict(field_kwargs.pop("json_schema_extra", None) or {})

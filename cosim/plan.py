@@ -384,7 +384,8 @@ class _Builder:
         field, or (an event's value, ``event_field = (name,)``) at ``path`` with the field
         named in the message."""
         try:
-            return cls.Params(**values)
+            # file parameters are taken relative to the scenario file (cosim.block.file_path)
+            return cls.Params.model_validate(values, context={"base_dir": self.base_dir})
         except ValidationError as exc:
             for loc_path, err in pydantic_errors(exc):
                 msg = err["msg"]

@@ -65,14 +65,6 @@ def load_npz(path: str | Path, fmt: str, version: int, required: tuple[str, ...]
     return arrays, meta
 
 
-def existing_file(path: str, what: str) -> str:
-    """``path`` if it names a file, else a ValueError for a Params validator (located by the
-    scenario loader at the parameter)."""
-    if not Path(path).is_file():
-        raise ValueError(f"{what} file '{path}' not found (write it with save() first)")
-    return path
-
-
 def sha256_of(array: np.ndarray) -> str:
     """SHA-256 of a float64 array's values in C order, with its shape (hex digest)."""
     a = np.ascontiguousarray(array, dtype=np.float64)

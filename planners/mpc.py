@@ -50,13 +50,12 @@ from typing import Literal
 
 import cvxpy as cp
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from cosim import kernels
-from cosim.block import Block, BlockParams, Input, Output, tunable
+from cosim.block import Block, BlockParams, Input, Output, file_path, tunable
 from cosim.errors import ExocosimError
 from planners._mpc_qp import OK_STATUSES, ClarabelQP, QPData, RiccatiQP
-from planners._store import existing_file
 from planners.promp import ProMP
 
 __all__ = ["MPCError", "MPCResult", "MPCSettings", "SafeMPC", "SafeMPCPlanner"]
@@ -299,13 +298,19 @@ class SafeMPCPlannerParams(MPCSettings):
     s_safe: float = tunable(3.0, description="score bound of the safe region (soft)")
     use_tau_rate: bool = tunable(False, description="add d_s = (ds/dtau)^T tau_o' dt "
                                  "(Eq. (11))")
+    band_sigma: float | None = tunable(2.0, description="the safe region: q_d kept within the "
+                                       "ProMP mean +- band_sigma std (None: no band)")
+    wearer_stiffness_nm_per_rad: Scalars | None = Field(
+        None, description="None: Eq. (11) as printed (the tau_o' term of Eq. (9) dropped); a "
+        "number (or one per joint): tau_o' kept, closed through a wearer of that stiffness, "
+        "tau_o' ~ K_h q' (see the class docstring)")
     fallback_omega_rad_s: float = tunable(10.0, gt=0, description="after a failed solve: "
                                           "critically damped return to the ProMP mean")
 
     @field_validator("promp_file")
     @classmethod
-    def _exists(cls, v: str) -> str:
-        return existing_file(v, "ProMP")
+    def _exists(cls, v: str, info: ValidationInfo) -> str:
+        return file_path(v, info, "ProMP")
 
 
 class SafeMPCPlanner(Block):
@@ -315,6 +320,15 @@ class SafeMPCPlanner(Block):
     with ``use_tau_rate``). Outputs: ``q_d[n]`` (rad), ``qd_d[n]`` (rad/s), ``qdd_d[n]``
     (rad/s2), ``phase`` (z in [0, 1]), ``mpc_ok`` (1 when the last solve succeeded),
     ``mpc_fail_count``.
+
+    The score's rate (Eq. (9)) has a tau_o term that Eq. (11) drops. Dropped, the MPC lowers s
+    only by moving q to where the measured torque would be healthy; with a wearer pushing
+    against the robot that is further into the push (the robot carries tau_o = g + M qdd -
+    tau_e), so the interaction grows from repetition to repetition (measured: the
+    individualization loop diverges). ``wearer_stiffness_nm_per_rad`` keeps the term, closed
+    through an assumed wearer stiffness K_h: moving the plan by dq changes tau_e by -K_h dq and
+    so tau_o by +K_h dq, and the MPC's gradient becomes g = ds/dq + K_h ds/dtau_o. The MPC is
+    otherwise Eq. (10)-(13) unchanged.
 
     Timing: every ``dt_mpc_s`` (a multiple of the block period) the MPC is solved from
     x0 = [s, q_d, qd_d] with the ProMP mean at t + i dt as reference; the first input is
@@ -370,6 +384,12 @@ class SafeMPCPlanner(Block):
         self.mpc = SafeMPC(p)
         self._offsets = p.dt_mpc_s * np.arange(1, p.horizon + 1)
         self._y_ref = np.zeros((2 * n, p.horizon))
+        # the ProMP's position std on a fine phase grid, for the band (interpolated per step)
+        self._band_z = np.linspace(0.0, 1.0, 1001)
+        self._band_std = self.promp.trajectory(self._band_z, p.duration_s)["q_std"]
+        self._k_h = (None if p.wearer_stiffness_nm_per_rad is None else
+                     np.broadcast_to(np.asarray(p.wearer_stiffness_nm_per_rad, dtype=float),
+                                     (n,)).copy())
 
     def reset(self) -> None:
         super().reset()
@@ -419,7 +439,25 @@ class SafeMPCPlanner(Block):
         h = self.period_s
         self.x_q += self.x_v * h + 0.5 * h * h * self.u
         self.x_v += self.u * h
+        if p.band_sigma is not None:
+            self._keep_in_band(t + h)
         self.k += 1
+
+    def _keep_in_band(self, t: float) -> None:
+        """The safe region (PAPER_B.md Sec. 4.4, "dynamic safety region"): the plan stays
+        within the ProMP mean +- band_sigma std at its phase. The linear score model of
+        Eq. (9) extrapolates without bound, and the MPC's slack makes any reduction of s worth
+        a large move, so without the band the plan runs to the range limits on a wearer whose
+        score stays high. Where the band clips q_d, q_d' follows the reference there."""
+        q, qd, _ = self._reference(np.array([t]))
+        z = self._phase(np.array([t]))[0][0]
+        half = self.p.band_sigma * np.array([np.interp(z, self._band_z, self._band_std[:, j])
+                                             for j in range(self.p.n)])
+        lo, hi = q[0] - half, q[0] + half
+        out = (self.x_q < lo) | (self.x_q > hi)
+        if out.any():
+            self.x_q[:] = np.clip(self.x_q, lo, hi)
+            self.x_v[out] = qd[0][out]
 
     def _solve(self, t: float) -> None:
         p, n = self.p, self.p.n
@@ -432,7 +470,8 @@ class SafeMPCPlanner(Block):
                 d_s = float(self.ds_dtau.v @ (tau - self._tau_prev))  # (ds/dtau)^T tau' dt
             self._tau_prev = tau
         x0 = np.concatenate([self.s.v, self.x_q, self.x_v])
-        res = self.mpc.solve(x0, self.ds_dq.v, self._y_ref, d_s, s_safe=p.s_safe)
+        g = self.ds_dq.v if self._k_h is None else self.ds_dq.v + self._k_h * self.ds_dtau.v
+        res = self.mpc.solve(x0, g, self._y_ref, d_s, s_safe=p.s_safe)
         self.last_result = res
         self.failed = not res.ok
         if res.ok:

@@ -38,12 +38,12 @@ from types import ModuleType
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
-from cosim.block import Block, BlockParams, Input, Output
+from cosim.block import Block, BlockParams, Input, Output, file_path
 from cosim.errors import ExocosimError
 from cosim.kernels import CompiledBackend
-from planners._store import existing_file, load_npz, save_npz, sha256_of
+from planners._store import load_npz, save_npz, sha256_of
 
 __all__ = ["SafetyGrader", "VAEError", "VAEGrader"]
 
@@ -325,8 +325,8 @@ class SafetyGraderParams(BlockParams):
 
     @field_validator("weights_file")
     @classmethod
-    def _exists(cls, v: str) -> str:
-        return existing_file(v, "VAEGrader weights")
+    def _exists(cls, v: str, info: ValidationInfo) -> str:
+        return file_path(v, info, "VAEGrader weights")
 
 
 class SafetyGrader(Block):
