@@ -384,9 +384,11 @@ class SafeMPCPlanner(Block):
         self.mpc = SafeMPC(p)
         self._offsets = p.dt_mpc_s * np.arange(1, p.horizon + 1)
         self._y_ref = np.zeros((2 * n, p.horizon))
-        # the ProMP's position std on a fine phase grid, for the band (interpolated per step)
-        self._band_z = np.linspace(0.0, 1.0, 1001)
-        self._band_std = self.promp.trajectory(self._band_z, p.duration_s)["q_std"]
+        # the ProMP's mean and position std on a fine phase grid, for the band (interpolated
+        # per step: evaluating the basis every step costs about 0.5 ms)
+        self._band_z = np.linspace(0.0, 1.0, 2001)
+        tr = self.promp.trajectory(self._band_z, p.duration_s)
+        self._band = np.concatenate([tr["q"], tr["qd"], tr["q_std"]], axis=1).T.copy()
         self._k_h = (None if p.wearer_stiffness_nm_per_rad is None else
                      np.broadcast_to(np.asarray(p.wearer_stiffness_nm_per_rad, dtype=float),
                                      (n,)).copy())
@@ -449,15 +451,15 @@ class SafeMPCPlanner(Block):
         Eq. (9) extrapolates without bound, and the MPC's slack makes any reduction of s worth
         a large move, so without the band the plan runs to the range limits on a wearer whose
         score stays high. Where the band clips q_d, q_d' follows the reference there."""
-        q, qd, _ = self._reference(np.array([t]))
-        z = self._phase(np.array([t]))[0][0]
-        half = self.p.band_sigma * np.array([np.interp(z, self._band_z, self._band_std[:, j])
-                                             for j in range(self.p.n)])
-        lo, hi = q[0] - half, q[0] + half
+        n = self.p.n
+        z, moving = self._phase(np.array([t]))
+        row = np.array([np.interp(z[0], self._band_z, b) for b in self._band])
+        q, qd, half = row[:n], row[n:2 * n] * moving[0], self.p.band_sigma * row[2 * n:]
+        lo, hi = q - half, q + half
         out = (self.x_q < lo) | (self.x_q > hi)
         if out.any():
             self.x_q[:] = np.clip(self.x_q, lo, hi)
-            self.x_v[out] = qd[0][out]
+            self.x_v[out] = qd[out]
 
     def _solve(self, t: float) -> None:
         p, n = self.p, self.p.n
