@@ -8,14 +8,8 @@
 # Table II's psi (paper B's converged values), frozen, on the measured velocity.
 # Controller: paper B's Step 3 set, C_d = 30 I, K_d = 50 I, lambda1 = -4.5, m = 0.1, h = 36,
 # lambda2 = 10.5 (the block's defaults).
-#
-# The grader's weights (weights_file) come from a healthy run: run fig9_healthy.yaml (the same
-# task, no hold, no grader), then in Python
-#     from cosim import results; from planners.vae import VAEGrader
-#     df = results.load("<its run folder>")
-#     q, tau = (df[[f"plant.{s}[{i}]" for i in (1, 2, 3)]].to_numpy() for s in ("q", "tau_o"))
-#     VAEGrader(3).fit(q, tau).save("results/paper_b_fig9_vae.npz")
-# (tests/evals/test_paper_b_control.py does exactly this).
+# The grader is the project's trained healthy grader (data/vae_healthy.npz,
+# experiments/paper_b_data.py), the one episode.yaml uses.
 # Metrics: max w during the hold, w 1 s after the release (paper: w escalates, then relaxes),
 # and the RMS of the impedance error C_d (qd - qd_d) + K_d (q - q_d) - tau_e_hat / w ("remains
 # at zero", Fig. 9 d).
@@ -43,7 +37,7 @@ components:
     block: controllers.observer.InteractionObserver
   grader:
     block: planners.vae.SafetyGrader
-    parameters: {weights_file: results/paper_b_fig9_vae.npz}
+    parameters: {weights_file: data/vae_healthy.npz}
   controller:
     block: controllers.impedance.VariableImpedanceController
 add_connections:

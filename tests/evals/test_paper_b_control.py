@@ -9,8 +9,8 @@ controllers/ and the VAE grader of planners/.
   expected failure, kept strict so that it reports when they start to hold.
 * F2 (compensation halves the error): fig7_no_compensation.yaml against fig7_compensation.yaml
   (which reads the Table II identification run through psi0_from); paper 0.068 -> 0.034 rad.
-* F5 (Fig. 9, w escalates then relaxes): fig9_hold.yaml with a grader trained on
-  fig9_healthy.yaml; max w during the hold > 10.5, w 1 s after the release < 6.5.
+* F5 (Fig. 9, w escalates then relaxes): fig9_hold.yaml with the project's healthy grader;
+  max w during the hold > 10.5, w 1 s after the release < 6.5.
 
 The numbers are printed for the notes (pytest -s).
 """
@@ -25,7 +25,6 @@ import pandas as pd
 import pytest
 
 import exocosim
-from planners.vae import VAEGrader
 from plant.sea_arm.model import SeaArmModel
 from plant.sea_arm.params import SeaArmParams
 
@@ -141,11 +140,7 @@ def test_compensation_halves_the_error_F2(identification, out):
 
 
 def test_weight_escalates_during_the_hold_and_relaxes_F5(out):
-    healthy = run("fig9_healthy", out / "fig9")
-    df = healthy.result.signals
-    grader = VAEGrader(3).fit(columns(df, "plant.q", 3), columns(df, "plant.tau_o", 3))
-    weights = grader.save(out / "fig9_vae.npz")
-    held = run("fig9_hold", out / "fig9", f"grader.weights_file={weights}")
+    held = run("fig9_hold", out / "fig9")
     w_hold = metric(held, "max w during the hold")[0]
     w_after = metric(held, "w 1 s after the release")[0]
     sig = held.result.signals
