@@ -113,7 +113,7 @@ from ._common import (
     solve_small,
     vector,
 )
-from .bmflc import FourierBasis, band_frequencies
+from .bmflc import HarmonicCompensator, band_frequencies
 
 log = logging.getLogger(__name__)
 
@@ -156,11 +156,25 @@ class AdaptiveController(Block, CompiledBackend):
         p0: Literal["zero"] | list[float] = tunable("zero")
         M2: Literal["known", "estimated"] = "known"
         z_delta_form: Literal["derived", "printed"] = tunable("derived")
+        #: the actuators' torque limit (the plant's torque_limit_nm): the command ``tau_cmd``
+        #: is clipped to it in ``tau``; None = no limit here
         tau_max_nm: float | list[float] | None = tunable(None)
+        #: anti-windup: no update of p_tilde_hat and of the BMFLC weights on a step whose
+        #: command was clipped (the error then is not the controller's to remove)
+        freeze_when_saturated: bool = tunable(True)
+        #: projection of the adapted estimates onto [lo, hi] times their known values (a
+        #: known value of 0 is not bounded); None = the plain Eq. (11b)
+        p_bounds_rel: tuple[float, float] | None = tunable(None)
         bmflc: bool = tunable(False)
         bmflc_band_hz: tuple[float, float] = (3.0, 6.0)
         bmflc_step_hz: float = 0.1
+        #: Eq. (11b)'s gain on each harmonic amplitude (N.m/rad per line); see
+        #: controllers.bmflc.HarmonicCompensator and controllers.loop_analysis for its bound
         Gamma_bmflc_inv: float = tunable(0.5)
+        #: leakage sigma of the BMFLC weights (1/s): W_dot = -g x xi - sigma W
+        bmflc_leakage_per_s: float = tunable(0.0)
+        #: band-pass (2nd-order Butterworth, Hz) on the error that drives the weights; None = off
+        bmflc_input_band_hz: tuple[float, float] | None = None
         bmflc_input: Literal["filtered", "raw"] = "filtered"
         #: "auto": the numba step where it applies (see the module docstring), else numpy;
         #: "numpy": always the reference step; "numba": the numba step or an error
@@ -185,11 +199,19 @@ class AdaptiveController(Block, CompiledBackend):
                 raise ValueError(f"must be in (0, 1], found {v}")
             return v
 
-        @field_validator("Gamma_bmflc_inv", "bmflc_step_hz")
+        @field_validator("Gamma_bmflc_inv", "bmflc_step_hz", "bmflc_leakage_per_s")
         @classmethod
         def _nonneg(cls, v: float) -> float:
             if not v >= 0.0:
                 raise ValueError(f"must be >= 0, found {v}")
+            return v
+
+        @field_validator("p_bounds_rel")
+        @classmethod
+        def _bounds(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
+            if v is not None and not 0.0 <= v[0] <= 1.0 <= v[1]:
+                raise ValueError(f"expected [lo, hi] with 0 <= lo <= 1 <= hi (the known value "
+                                 f"inside), found {list(v)}")
             return v
 
         @model_validator(mode="after")
@@ -217,7 +239,8 @@ class AdaptiveController(Block, CompiledBackend):
                 Input("rd", n, "rad/s", description="r2_dot"),
                 Input("rdd", n, "rad/s2", description="r2_ddot = gamma"),
                 *(raw if p.bmflc_input == "raw" else []),
-                Output("tau", nu, "N.m", description="actuator torques u_e"),
+                Output("tau", nu, "N.m", description="actuator torques u_e, clipped"),
+                Output("tau_cmd", nu, "N.m", description="u_e before the torque limit"),
                 Output("u2", n, "N.m", description="generalized u2, Eq. (11a)"),
                 Output("xi", n, "rad/s", description="Eq. (12b)"),
                 Output("eps", n, "rad", description="q - r"),
@@ -229,11 +252,12 @@ class AdaptiveController(Block, CompiledBackend):
 
     @classmethod
     def check(cls, p: Params, period_s: float) -> None:
-        hi = p.bmflc_band_hz[1]
-        if hi >= 0.5 / period_s:
-            raise ControllerConfigError(
-                f"{cls.__name__}: bmflc_band_hz upper edge {hi} Hz is at or above the "
-                f"Nyquist frequency {0.5 / period_s:g} Hz of period {period_s} s")
+        for name in ("bmflc_band_hz", "bmflc_input_band_hz"):
+            band = getattr(p, name)
+            if band is not None and band[1] >= 0.5 / period_s:
+                raise ControllerConfigError(
+                    f"{cls.__name__}: {name} upper edge {band[1]} Hz is at or above the "
+                    f"Nyquist frequency {0.5 / period_s:g} Hz of period {period_s} s")
 
     # -- setup -------------------------------------------------------------------------------
     def setup(self) -> None:
@@ -253,7 +277,10 @@ class AdaptiveController(Block, CompiledBackend):
                 f"{where}: model.parameters() has shape {self.p_known.shape}, expected "
                 f"({self.n_p},) from model.n_p")
         self._build_gains()
-        self.basis = FourierBasis(band_frequencies(*p.bmflc_band_hz, p.bmflc_step_hz))
+        self.bm = HarmonicCompensator(band_frequencies(*p.bmflc_band_hz, p.bmflc_step_hz),
+                                      self.n_q, p.Gamma_bmflc_inv, self.period_s,
+                                      p.bmflc_leakage_per_s, p.bmflc_input_band_hz)
+        self.basis, self.W = self.bm.basis, self.bm.W
         ins, outs = self.inputs, self.outputs
         self.q, self.qd, self.r, self.rd, self.rdd = (ins[k] for k in ("q", "qd", "r", "rd",
                                                                        "rdd"))
@@ -261,6 +288,7 @@ class AdaptiveController(Block, CompiledBackend):
             self.q_raw, self.qd_raw = ins["q_raw"], ins["qd_raw"]
         self.tau, self.u2, self.xi_out, self.eps_out = (outs[k] for k in ("tau", "u2", "xi",
                                                                           "eps"))
+        self.tau_cmd = outs["tau_cmd"]
         self.zd_out, self.delta_out = outs["z_delta"], outs["delta"]
         self.p_hat_out, self.u_bmflc_out = outs["p_hat"], outs["u_bmflc"]
         self._select_backend()
@@ -278,10 +306,26 @@ class AdaptiveController(Block, CompiledBackend):
         # p0 as a list is the full initial estimate p_hat(0); stored as p_tilde_hat(0)
         self.p0 = np.zeros(self.n_p) if p0 is None else p0 - self.p_known
         self._gamma_nonzero = bool(np.any(self.Gamma_inv != 0.0))
+        self.p_lo, self.p_hi = self._p_bounds()
+        if hasattr(self, "bm"):
+            self.bm.set_gains(p.Gamma_bmflc_inv, p.bmflc_leakage_per_s)
         self._k1, self._r, self._gamma = _compact(self.K1), _compact(self.R), _compact(
             self.Gamma_inv)
         self.T = float(self.period_s)
         self.c_s = 1.0 / self.T
+
+    def _p_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of p_tilde_hat: [lo, hi] times |p_known| around p_known (``p_bounds_rel``);
+        +-inf where none (no bounds, a known value of 0)."""
+        lo = np.full(self.n_p, -np.inf)
+        hi = np.full(self.n_p, np.inf)
+        if self.p.p_bounds_rel is not None:
+            a, b = self.p.p_bounds_rel
+            pk = self.p_known
+            known = pk != 0.0
+            lo[known] = (np.minimum(a * pk, b * pk) - pk)[known]
+            hi[known] = (np.maximum(a * pk, b * pk) - pk)[known]
+        return lo, hi
 
     def _adapt_mask(self, names: list[str], where: str) -> np.ndarray:
         """Outer product of the 0/1 selection of ``names``: unselected rows and columns of
@@ -305,7 +349,7 @@ class AdaptiveController(Block, CompiledBackend):
         self._zero = np.zeros(self.n_q)
         # the regressor is evaluated only when it contributes (model-based PD skips it)
         self._p_tilde_nonzero = bool(np.any(self.p_tilde != 0.0))
-        self.W = np.zeros((self.n_q, 2 * self.basis.n_f))   # BMFLC amplitudes, per joint
+        self.bm.reset()                                     # BMFLC amplitudes, per joint
         self._q_hist = np.zeros((2, self.n_q))              # q_{k-1}, q_{k-2}
         self._zd_prev = np.zeros(self.n_q)
         self._gamma_prev = np.zeros(self.n_q)
@@ -354,11 +398,13 @@ class AdaptiveController(Block, CompiledBackend):
         self._terms = np.zeros(14 + 10 * rows.size)
         self._K1c, self._Rc = np.ascontiguousarray(self.K1), np.ascontiguousarray(self.R)
         tmax = (0.0, 0.0) if self.tau_max is None else tuple(self.tau_max)
-        self._fpar = np.array([self.T, self.c_s ** 2, p.share, self.T * p.Gamma_bmflc_inv,
-                               *tmax])
+        sos = (0.0,) * 5 if self.bm.sos is None else tuple(self.bm.sos)
+        self._fpar = np.array([self.T, self.c_s ** 2, p.share, self.bm.c, *tmax, self.bm.rho,
+                               *sos])
         self._flags = np.array([adapting, p.bmflc, p.bmflc and p.adapt,
                                 p.bmflc_input == "raw", p.z_delta_form == "printed",
-                                self.tau_max is not None], dtype=np.int64)
+                                self.tau_max is not None, self.bm.sos is not None,
+                                p.freeze_when_saturated], dtype=np.int64)
         self._adapting = adapting
 
     def _step_numba(self, t: float) -> None:
@@ -374,7 +420,7 @@ class AdaptiveController(Block, CompiledBackend):
             self._Rc, self.W, self.basis.omega, self._q_hist, self._zd_prev,
             self._gamma_prev, self._fpar, self._flags, self.tau.v, self.u2.v, self.xi_out.v,
             self.eps_out.v, self.zd_out.v, self.delta_out.v, self.p_hat_out.v,
-            self.u_bmflc_out.v)
+            self.u_bmflc_out.v, self.tau_cmd.v, self.bm.zi, self.p_lo, self.p_hi)
         if status:
             self._numba_failure(status, t, q)
         if self._adapting:
@@ -421,29 +467,30 @@ class AdaptiveController(Block, CompiledBackend):
             if share != 1.0:
                 J_p = share * J_p
             u2 += J_p.T @ self.p_tilde                 # Eq. (11a)
-        u_tr = self._bmflc_torque(t, xi)
+        u_tr = self.bm.torque(t) if self.p.bmflc else self._zero
         u2 += u_tr
         if not np.all(np.isfinite(u2)):
             self._non_finite(t)
-        self.tau.v[:] = self._actuator_torques(q, u2, t)
+        learn = self._actuator_torques(q, u2, t)
+        if self.p.bmflc:
+            self._bmflc_update(xi, learn)
         self._outputs(q, rdd, eps, eps_d, xi, u2, u_tr, M0, C0)
-        if adapting:
+        if adapting and learn:
             self.p_tilde -= self.T * _mul(self._gamma, J_p @ xi)   # Eq. (11b), Euler
+            np.clip(self.p_tilde, self.p_lo, self.p_hi, out=self.p_tilde)   # projection
             self._p_tilde_nonzero = True
         self._k += 1
 
-    def _bmflc_torque(self, t: float, xi: np.ndarray) -> np.ndarray:
-        if not self.p.bmflc:
-            return self._zero
-        x = self.basis(t)
-        u_tr = self.W @ x
-        if self.p.adapt:
-            if self.p.bmflc_input == "raw":
-                xi_b = (self.qd_raw.v - self.rd.v) + _mul(self._k1, self.q_raw.v - self.r.v)
-            else:
-                xi_b = xi
-            self.W -= (self.T * self.p.Gamma_bmflc_inv) * np.outer(xi_b, x)  # Eq. (11b)
-        return u_tr
+    def _bmflc_update(self, xi: np.ndarray, learn: bool) -> None:
+        """Eq. (11b) on the harmonic amplitudes, driven by xi (or xi of q_raw, qd_raw) through
+        the band-pass; the filter runs every step, the weights learn unless frozen."""
+        if self.p.bmflc_input == "raw":
+            xi_b = (self.qd_raw.v - self.rd.v) + _mul(self._k1, self.q_raw.v - self.r.v)
+        else:
+            xi_b = xi
+        e = self.bm.filter(xi_b)
+        if self.p.adapt and learn:
+            self.bm.update(e)
 
     def _non_finite(self, t: float) -> None:
         ins = {name: port.v.tolist() for name, port in self.inputs.items()}
@@ -453,8 +500,10 @@ class AdaptiveController(Block, CompiledBackend):
         raise BlockError(f"{type(self).__name__} at t = {t:.6g} s: u2 is not finite ({cause}); "
                          f"inputs {ins}")
 
-    def _actuator_torques(self, q: np.ndarray, u2: np.ndarray, t: float) -> np.ndarray:
-        """Solve J_ue^T u_e = u2 (Eq. (2)); minimum-norm when n_u > n_q; then saturate."""
+    def _actuator_torques(self, q: np.ndarray, u2: np.ndarray, t: float) -> bool:
+        """Solve J_ue^T u_e = u2 (Eq. (2)); minimum-norm when n_u > n_q, into ``tau_cmd``;
+        then saturate into ``tau``. Returns whether the estimates may learn this step (not
+        when the command was clipped and ``freeze_when_saturated``)."""
         J_ue = self.model.J_ue(q)
         if self.n_u == self.n_q:
             try:
@@ -465,9 +514,12 @@ class AdaptiveController(Block, CompiledBackend):
                                  "rank(J_ue) = n_q") from None
         else:
             u_e = np.linalg.lstsq(J_ue.T, u2, rcond=None)[0]
-        if self.tau_max is not None:
-            np.clip(u_e, -self.tau_max, self.tau_max, out=u_e)
-        return u_e
+        self.tau_cmd.v[:] = u_e
+        if self.tau_max is None:
+            self.tau.v[:] = u_e
+            return True
+        np.clip(u_e, -self.tau_max, self.tau_max, out=self.tau.v)
+        return not (self.p.freeze_when_saturated and bool(np.any(np.abs(u_e) > self.tau_max)))
 
     def _outputs(self, q: np.ndarray, rdd: np.ndarray, eps: np.ndarray, eps_d: np.ndarray,
                  xi: np.ndarray, u2: np.ndarray, u_tr: np.ndarray, M0: np.ndarray,

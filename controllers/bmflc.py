@@ -13,10 +13,11 @@ Two uses in this project:
 
 * :class:`BMFLC` / :class:`BMFLCBlock`: the standalone LMS estimator, for analysis of a tremor
   signal (feed it a high-passed coordinate, a tracking error or the tremor torque itself).
-* :class:`FourierBasis`: the regressor columns that :class:`controllers.adaptive.
-  AdaptiveController` appends to J_p when ``bmflc`` is on, so that the harmonic amplitudes are
-  adapted by Eq. (11b) of paper A instead of by LMS (the paper's "BMFLC applied directly through
-  the adaptive controller").
+* :class:`HarmonicCompensator` (on :class:`FourierBasis`): the regressor columns that
+  :class:`controllers.adaptive.AdaptiveController` appends to J_p when ``bmflc`` is on, so that
+  the harmonic amplitudes are adapted by Eq. (11b) of paper A instead of by LMS (the paper's
+  "BMFLC applied directly through the adaptive controller"), with band-limited input, leakage
+  and anti-windup.
 
 The basis is evaluated at the absolute time ``t = k * h`` handed to ``step`` (never an
 accumulated phase), so results do not drift over long runs.
@@ -58,6 +59,96 @@ class FourierBasis:
         np.sin(phase, out=self._x[: self.n_f])
         np.cos(phase, out=self._x[self.n_f:])
         return self._x
+
+
+class HarmonicCompensator:
+    """The BMFLC columns of J_p adapted by Eq. (11b) (paper A: "the amplitudes of the harmonic
+    waves are the unknown parameters constantly estimated by the update law in Eq. (11b)"),
+    with the protections the closed loop of Figs. 9-10 needs (see the analysis below).
+
+    Per joint j and line r: ``u_j = sum_r W_jr^T x_r(t)`` (torque, N.m), and after each step
+
+        e_j   = BP(xi_b,j)                 band-limited error (``band_hz``; None: xi_b itself)
+        W    <- rho W - T g e x(t)^T       Eq. (11b), forward Euler, leakage rho = 1 - T sigma
+
+    ``x(t) = [sin(omega t), cos(omega t)]`` at the absolute time (no accumulated phase).
+
+    Why the protections (the loop as a linear filter)
+    -------------------------------------------------
+    With rho = 1 and no band-pass the law is exactly linear and time-invariant: since
+    ``sin a sin b + cos a cos b = cos(a - b)``, ``u_k = -T g sum_r sum_(j<k) cos(omega_r (k - j) T)
+    e_j``, i.e. the transfer function (z-domain, per joint)
+
+        B(z) = -T g sum_r (z cos(omega_r T) - rho) / (z^2 - 2 rho z cos(omega_r T) + rho^2)
+
+    (exact also with leakage), a bank of resonators, ~ -g s / (s^2 + omega_r^2) each. Above the
+    band each acts like a stiffness: the bank of 31 lines is about 1.2 g N.m/rad per line at
+    10 Hz, 18.9 N.m/rad for g = 0.5, against the 2-3 N.m/rad of the wrist and the wearer, and
+    with the EKF's peaking near 10 Hz and the 4 ms hold that closes an unstable loop at about
+    10.7 Hz (controllers/loop_analysis.py computes it). Hence: a per-line gain g chosen with
+    the linearized loop, a band-pass on the error (out-of-band content, the tremor's 2nd
+    harmonic, the disturbance above 10 Hz and the sensor noise do not drive the weights; the
+    out-of-band gain falls with |BP|), leakage sigma (bounded weights under any persistent
+    error), and no update while the actuators saturate (:meth:`update` is then skipped by the
+    controller: anti-windup).
+    """
+
+    def __init__(self, frequencies_hz: np.ndarray, n_ch: int, gain: float, period_s: float,
+                 leakage_per_s: float = 0.0, band_hz: tuple[float, float] | None = None):
+        self.basis = FourierBasis(frequencies_hz)
+        self.n_ch, self.T = int(n_ch), float(period_s)
+        self.W = np.zeros((self.n_ch, 2 * self.basis.n_f))
+        self.set_gains(gain, leakage_per_s)
+        #: band-pass biquad [b0, b1, b2, a1, a2] (a0 = 1), or None; its state (n_ch, 2)
+        self.sos = None if band_hz is None else bandpass_biquad(band_hz, period_s)
+        self.zi = np.zeros((self.n_ch, 2))
+
+    def set_gains(self, gain: float, leakage_per_s: float) -> None:
+        self.c = self.T * float(gain)                 # T g of the Euler step
+        self.rho = 1.0 - self.T * float(leakage_per_s)
+        if not 0.0 < self.rho <= 1.0:
+            raise ControllerConfigError(
+                f"BMFLC leakage: 1 - T sigma = {self.rho:.6g} must be in (0, 1] "
+                f"(sigma = {leakage_per_s} 1/s, T = {self.T} s)")
+
+    def reset(self) -> None:
+        self.W[:] = 0.0
+        self.zi[:] = 0.0
+
+    def torque(self, t: float) -> np.ndarray:
+        """``W x(t)`` per channel, N.m (the regressor stays in ``basis._x`` for update)."""
+        return self.W @ self.basis(t)
+
+    def filter(self, e: np.ndarray) -> np.ndarray:
+        """One sample of the band-pass (direct form II transposed), or ``e`` itself."""
+        if self.sos is None:
+            return e
+        b0, b1, b2, a1, a2 = self.sos
+        z = self.zi
+        y = b0 * e + z[:, 0]
+        z[:, 0] = (b1 * e - a1 * y) + z[:, 1]
+        z[:, 1] = b2 * e - a2 * y
+        return y
+
+    def update(self, e: np.ndarray) -> None:
+        """Eq. (11b) on the harmonic columns with the regressor of the last :meth:`torque`."""
+        if self.rho != 1.0:
+            self.W *= self.rho
+        self.W -= self.c * np.outer(e, self.basis._x)
+
+
+def bandpass_biquad(band_hz: tuple[float, float], period_s: float) -> np.ndarray:
+    """[b0, b1, b2, a1, a2] of the 2nd-order Butterworth band-pass (scipy.signal.butter(1,
+    band, "bandpass"), bilinear with prewarping) at the sampling period ``period_s``."""
+    from scipy.signal import butter
+
+    lo, hi = band_hz
+    nyq = 0.5 / period_s
+    if not 0.0 < lo < hi < nyq:
+        raise ControllerConfigError(f"BMFLC input band: expected 0 < lo < hi < {nyq:g} Hz "
+                                    f"(Nyquist of {period_s} s), found [{lo}, {hi}] Hz")
+    b, a = butter(1, [lo, hi], btype="bandpass", fs=1.0 / period_s)
+    return np.array([b[0], b[1], b[2], a[1], a[2]]) / a[0]
 
 
 class BMFLC:

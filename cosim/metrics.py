@@ -1,4 +1,5 @@
-"""Numbers computed from recorded signals: RMSE, RMS, lag, band power, mean, max.
+"""Numbers computed from recorded signals: RMSE, RMS, lag, band power, mean, max, and the
+fraction of time a command exceeds a limit (``clip_fraction``).
 
 Each function takes plain numpy arrays sampled at a uniform step; :func:`evaluate` applies the
 scenario's ``metrics:`` list to a run's DataFrame. A vector name (``planner.r``) expands to its
@@ -49,6 +50,12 @@ def band_power_db(a: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     sel = (f >= band[0]) & (f <= band[1])
     power = np.trapezoid(p[sel], f[sel]) if sel.sum() > 1 else 0.0
     return float(10 * np.log10(max(power, 1e-300)))
+
+
+def clip_fraction(a: np.ndarray, limit: float) -> float:
+    """Fraction of the samples where ``|a| > limit``: how often a command (recorded before a
+    saturation, e.g. the adaptive controller's ``tau_cmd``) was clipped by that limit."""
+    return float(np.mean(np.abs(a) > limit))
 
 
 def columns(df: pd.DataFrame, name: str) -> list[str]:
@@ -104,6 +111,11 @@ def _one(spec, a, b, dt, unit):  # noqa: ANN001, ANN202 - internal dispatch
         if spec.band is None:
             raise ScenarioError(f"metric band_power_db of '{spec.a}' needs 'band: [lo, hi]' Hz")
         return band_power_db(a, dt, spec.band), "dB"
+    if spec.kind == "clip_fraction":
+        if spec.limit is None:
+            raise ScenarioError(f"metric clip_fraction of '{spec.a}' needs 'limit' (the bound "
+                                "on |a|, in its unit)")
+        return clip_fraction(a, spec.limit), "1"
     if spec.kind == "mean":
         return float(np.mean(a)), unit or ""
     return float(np.max(np.abs(a))), unit or ""

@@ -111,12 +111,21 @@ class MetricSpec(_Strict):
     """A number computed from the recorded signals after the run (see cosim.metrics)."""
 
     name: str | None = None
-    kind: Literal["rmse", "rms", "lag", "band_power_db", "mean", "max_abs"]
+    kind: Literal["rmse", "rms", "lag", "band_power_db", "mean", "max_abs", "clip_fraction"]
     a: str = Field(description="signal, e.g. planner.r[1]")
     b: str | None = Field(None, description="reference signal for rmse and lag")
     start: Duration | None = None
     stop: Duration | None = None
     band: tuple[float, float] | None = Field(None, description="Hz, for band_power_db")
+    limit: float | None = Field(None, gt=0, description="for clip_fraction: the bound on |a| "
+                                                        "(in a's unit, e.g. a torque limit)")
+
+    @model_validator(mode="after")
+    def _limit_for_clip(self) -> MetricSpec:
+        if (self.kind == "clip_fraction") != (self.limit is not None):
+            raise ValueError("'limit' is needed by kind clip_fraction, and only by it "
+                             f"(kind {self.kind}, limit {self.limit})")
+        return self
 
 
 class FigureSpec(_Strict):

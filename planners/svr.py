@@ -94,6 +94,7 @@ arrays are views into one arena, which a plain copy would split).
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from math import isfinite as _isfinite
 from types import ModuleType
 from typing import Literal
@@ -106,7 +107,7 @@ from cosim.block import Block, BlockParams, Input, Output, matrix, tunable
 from cosim.kernels import CompiledBackend
 from planners._svr_math import Arena, LagHistory, OnlineLSSVR, rbf_sqdist_matrix
 
-__all__ = ["SVRMotionPlanner", "SVRPlanner", "numba_available"]
+__all__ = ["MotionLimits", "SVRMotionPlanner", "SVRPlanner", "numba_available"]
 
 log = logging.getLogger(__name__)
 
@@ -126,6 +127,26 @@ def _warm_up(_module: ModuleType) -> None:
 def numba_available() -> bool:
     """Whether the numba backend can be used in this process."""
     return kernels.load_kernels(_KERNELS, _warm_up) is not None
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Bounds on the planned motion (issue 15: a motion planner must never command beyond the
+    joint's range). ``r_min``, ``r_max`` (rad, per coordinate) bound r2; ``rd_max`` (rad/s) and
+    ``rdd_max`` (rad/s^2) bound |r2_dot| and |gamma|; None = unbounded. ``kernel_floor`` > 0:
+    when the largest kernel value of psi (Eq. (40)) is below it, the newest input lies outside
+    what the window knows and gamma = C_p xi (the fallback)."""
+
+    r_min: tuple[float, ...] | None = None
+    r_max: tuple[float, ...] | None = None
+    rd_max: float | tuple[float, ...] | None = None
+    rdd_max: float | tuple[float, ...] | None = None
+    kernel_floor: float = 0.0
+
+    @property
+    def active(self) -> bool:
+        return (self.r_min is not None or self.rd_max is not None or self.rdd_max is not None
+                or self.kernel_floor > 0.0)
 
 
 # ufuncs called with a positional ``out`` in the hot path (measurably cheaper than keywords)
@@ -155,7 +176,8 @@ class SVRMotionPlanner(CompiledBackend):
     KERNEL_PREPARE = staticmethod(_warm_up)
 
     def __init__(self, n_q: int, m: int, mu: int, c_Q: float, c_K: float, C_p: np.ndarray,
-                 c_s_hz: float, refine_every: int = 0, backend: Backend = "auto"):
+                 c_s_hz: float, refine_every: int = 0, backend: Backend = "auto",
+                 limits: MotionLimits | None = None):
         given = {"n_q": n_q, "m": m, "mu": mu, "c_Q": c_Q, "c_K": c_K, "c_s_hz": c_s_hz,
                  "refine_every": refine_every}
         low = {"n_q": 1, "m": 1, "mu": 1, "refine_every": 0}
@@ -171,7 +193,9 @@ class SVRMotionPlanner(CompiledBackend):
         self.c_Q, self.c_K, self.c_s = float(c_Q), float(c_K), float(c_s_hz)
         self.C_p = C_p.copy()
         self.refine_every = int(refine_every)
-        self._init_args = (n_q, m, mu, c_Q, c_K, C_p.copy(), c_s_hz, refine_every, backend)
+        self._init_args = (n_q, m, mu, c_Q, c_K, C_p.copy(), c_s_hz, refine_every, backend,
+                           limits)
+        self.limits = limits if limits is not None and limits.active else None
         nb = self.use_backend(backend, "SVRMotionPlanner")
         W, nq = self.W, self.n_q
         depth = self.m + W + 1
@@ -227,7 +251,8 @@ class SVRMotionPlanner(CompiledBackend):
     # copy and pickle: the arrays are views into one arena (and into each other), which a
     # plain deepcopy or pickle would turn into separate copies; so rebuild, then set the state
     _STATE = {"": ("k", "_cur", "_pending", "_y_slot", "_last_add", "_run", "_usup_valid",
-                   "n_updates", "svr_enabled"),
+                   "n_updates", "svr_enabled", "limited", "fallback", "n_limited",
+                   "n_fallback"),
               "svr": ("n_active", "n_added", "_last_s"), "hist": ("t", "_p", "sums_time")}
 
     def __reduce__(self):
@@ -239,6 +264,8 @@ class SVRMotionPlanner(CompiledBackend):
         return (_rebuild_planner, (self._init_args, ints, arrays))
 
     def reset(self) -> None:
+        self.limited = self.fallback = False     # whether a bound / the fallback acted last step
+        self.n_limited = self.n_fallback = 0
         self.hist.reset()
         for b in self._bufs:
             b[:] = 0.0
@@ -313,9 +340,45 @@ class SVRMotionPlanner(CompiledBackend):
             else:
                 gamma[:] = self._cpxi                      # impedance only (Fig. 3a-b)
             self._A.dot(st, self._next[1 - cur])           # Eq. (21)
+        if self.limits is not None:
+            self._limit(cur, xi)
         self._cur = 1 - cur
         self.k = j + 1
         return st
+
+    def _limit(self, cur: int, xi: np.ndarray) -> None:
+        """The planned motion inside the joint's range and rates (:class:`MotionLimits`), and
+        the fallback: when the newest input is far from every support input (largest kernel
+        value below ``kernel_floor``), gamma = C_p xi (the SVR term, and its bias b, are an
+        extrapolation there). Then Eq. (21) again and the bounds on r2_(j+1), r2_dot_(j+1)."""
+        lim, nq = self.limits, self.n_q
+        st, nxt = self._bufs[cur], self._next[1 - cur]
+        gamma = self._g_of[cur]
+        svr_term = self.svr_enabled and self.svr.n_active == self.W
+        self.fallback = bool(svr_term and lim.kernel_floor > 0.0
+                             and self._kz[:self.W].max() < lim.kernel_floor)
+        changed = self.fallback
+        if self.fallback:
+            self.C_p.dot(xi, gamma)
+            self.n_fallback += 1
+        if lim.rdd_max is not None and np.any(np.abs(gamma) > lim.rdd_max):
+            np.clip(gamma, -lim.rdd_max, lim.rdd_max, out=gamma)
+            changed = True
+        if changed:
+            self._A.dot(st, nxt)                             # Eq. (21) with the new gamma
+        r, rd = nxt[:nq], nxt[nq:]
+        hit = False
+        if lim.rd_max is not None and np.any(np.abs(rd) > lim.rd_max):
+            np.clip(rd, -lim.rd_max, lim.rd_max, out=rd)
+            hit = True
+        if lim.r_min is not None:
+            lo, hi = r < lim.r_min, r > lim.r_max
+            if lo.any() or hi.any():
+                np.clip(r, lim.r_min, lim.r_max, out=r)
+                rd[(lo & (rd < 0.0)) | (hi & (rd > 0.0))] = 0.0   # no motion further out
+                hit = True
+        self.limited = hit or (changed and not self.fallback)
+        self.n_limited += int(self.limited)
 
     def _steady(self, j: int, learn: bool) -> bool:
         """The window is full of consecutive samples, learning goes on, no refine, and the lag
@@ -472,6 +535,13 @@ class SVRPlannerParams(BlockParams):
     update: bool = tunable(True, description="False stops updating Theta and b (Figs. 6-7)")
     mode: Literal["svr", "impedance"] = tunable("svr", description="impedance: gamma = C_p xi")
     refine_every: int = Field(0, ge=0, description="0 = the paper; N: clean Pi^-1 every N steps")
+    r_min_rad: list[float] | None = Field(None, description="lower bound of r2 per coordinate "
+                                                            "(the joint's range of motion)")
+    r_max_rad: list[float] | None = Field(None, description="upper bound of r2 per coordinate")
+    rd_max_rad_s: float | list[float] | None = Field(None, description="bound on |r2_dot|")
+    rdd_max_rad_s2: float | list[float] | None = Field(None, description="bound on |gamma|")
+    kernel_floor: float = Field(0.0, ge=0.0, lt=1.0,
+                                description="gamma = C_p xi when max(psi) is below it; 0 = off")
     backend: Backend = Field("auto", description="steady step compiled by numba or in numpy "
                                                  "(auto: numba when it imports)")
 
@@ -481,6 +551,29 @@ class SVRPlannerParams(BlockParams):
         if not np.all(np.isfinite(np.asarray(v, dtype=float))):
             raise ValueError(f"C_p must be finite, found {v!r}")
         return v
+
+    @model_validator(mode="after")
+    def _limits(self):
+        if (self.r_min_rad is None) != (self.r_max_rad is None):
+            raise ValueError("give both r_min_rad and r_max_rad, or neither")
+        for name in ("r_min_rad", "r_max_rad", "rd_max_rad_s", "rdd_max_rad_s2"):
+            v = getattr(self, name)
+            if v is not None and isinstance(v, list) and len(v) != self.n_q:
+                raise ValueError(f"{name} must have n_q = {self.n_q} entries, found {v}")
+            if v is not None and name.startswith("rd") and np.any(np.asarray(v) <= 0):
+                raise ValueError(f"{name} must be > 0, found {v}")
+        if self.r_min_rad is not None and not np.all(np.asarray(self.r_min_rad)
+                                                     < np.asarray(self.r_max_rad)):
+            raise ValueError(f"r_min_rad must be below r_max_rad, found {self.r_min_rad} and "
+                             f"{self.r_max_rad}")
+        return self
+
+    def motion_limits(self) -> MotionLimits:
+        def vec(v):
+            return None if v is None else tuple(np.broadcast_to(np.asarray(v, float),
+                                                                (self.n_q,)).tolist())
+        return MotionLimits(vec(self.r_min_rad), vec(self.r_max_rad), vec(self.rd_max_rad_s),
+                            vec(self.rdd_max_rad_s2), self.kernel_floor)
 
     @model_validator(mode="after")
     def _cp_shape(self):
@@ -517,7 +610,11 @@ class SVRPlanner(Block):
                 Output("rd", n, "rad/s", description="r2_dot"),
                 Output("rdd", n, "rad/s2", description="r2_ddot = gamma"),
                 Output("y", n, "rad/s2", description="newest y (Eq. (31))"),
-                Output("window_full", 1, "1", description="1 once the window is full")]
+                Output("window_full", 1, "1", description="1 once the window is full"),
+                Output("limited", 1, "1", description="1 when a bound on r2, r2_dot or gamma "
+                                                      "acted in this step"),
+                Output("fallback", 1, "1", description="1 when gamma = C_p xi because max(psi) "
+                                                       "< kernel_floor")]
 
     def setup(self) -> None:
         n = self.p.n_q
@@ -525,9 +622,11 @@ class SVRPlanner(Block):
         self.q, self.z_delta, self.xi = ins["q"], ins["z_delta"], ins["xi"]
         self.r, self.rd, self.rdd, self.y = outs["r"], outs["rd"], outs["rdd"], outs["y"]
         self.window_full = outs["window_full"]
+        self.limited, self.fallback = outs["limited"], outs["fallback"]
         self.core = SVRMotionPlanner(n, self.p.m, self.p.mu, self.p.c_Q, self.p.c_K,
                                      matrix(self.p.C_p, n, "C_p"), 1.0 / self.period_s,
-                                     self.p.refine_every, self.p.backend)
+                                     self.p.refine_every, self.p.backend,
+                                     self.p.motion_limits())
         self.core.set_svr_enabled(self.p.mode == "svr")
 
     @property
@@ -552,6 +651,8 @@ class SVRPlanner(Block):
         self.y.v[:] = core.y_last
         self.window_full.v[0] = (1.0 if core.svr.n_active == core.W and core.svr_enabled
                                  else 0.0)
+        self.limited.v[0] = 1.0 if core.limited else 0.0
+        self.fallback.v[0] = 1.0 if core.fallback else 0.0
 
     def _not_finite(self, t: float) -> str:
         bad = [f"{p.name} = {p.v.tolist()}" for p in (self.q, self.z_delta, self.xi)

@@ -14,6 +14,10 @@ seed: 7
 components:
   plant:
     fmu: wrist_plant
+    # the actuators' torque limit (plant/wrist.py's default, "light-power augmentation"); the
+    # controller clips its command to the same number (&tau_max), and the report counts how
+    # often it had to (metrics "clipped fraction" and "peak command" below)
+    parameters: {torque_limit_nm: &tau_max 1.0}
   human:
     fmu: human
     period: 4 ms                       # u1 at 250 Hz
@@ -46,6 +50,11 @@ components:
       Gamma_inv: 1.0
       Gamma_scaling: nominal
       adapt_parameters: [hand_Ixx, hand_Iyy, hand_Izz, K_rud, K_fe, D_rud, D_fe]
+      # the plant's torque limit; while the command is clipped the estimates do not learn
+      # (anti-windup), and they are projected onto [0.25, 4] times their known values
+      # (inertia, stiffness and damping stay physical: issue 15)
+      tau_max_nm: *tau_max
+      p_bounds_rel: [0.25, 4.0]
 connections:
   - plant.q -> human.q                 # the wearer feels the true wrist
   - plant.qd -> human.qd
@@ -59,7 +68,8 @@ connections:
   - planner.rd -> controller.rd
   - planner.rdd -> controller.rdd
   - controller.tau -> plant.tau_exo    # u_e, u2 = J_ue^T u_e
-record: [plant.q, plant.qd, human.r1, human.tau, planner.r, controller.delta, controller.tau]
+record: [plant.q, plant.qd, human.r1, human.tau, planner.r, controller.delta, controller.tau,
+         controller.tau_cmd, controller.p_hat]
 metrics:
   - {name: "RMSE(r2 - r1)", kind: rmse, a: planner.r, b: human.r1, start: 5 s}
   - {name: "RMSE(q - r1)", kind: rmse, a: plant.q, b: human.r1, start: 5 s}
@@ -68,6 +78,9 @@ metrics:
   - {name: "lag r2 behind r1", kind: lag, a: planner.r, b: human.r1, start: 5 s}
   - {name: "lag q behind r1", kind: lag, a: plant.q, b: human.r1, start: 5 s}
   - {name: "tremor power of q, 3-6 Hz", kind: band_power_db, a: plant.q, band: [3, 6], start: 5 s}
+  # saturation made visible: a result held by the torque limit is not a finding
+  - {name: "clipped fraction", kind: clip_fraction, a: controller.tau_cmd, limit: *tau_max}
+  - {name: "peak command", kind: max_abs, a: controller.tau_cmd}
 report:
   figures:
     - {title: "RUD: r1, q and r2", signals: ["human.r1[1]", "plant.q[1]", "planner.r[1]"]}
