@@ -196,6 +196,11 @@ class SVRMotionPlanner(CompiledBackend):
         self._init_args = (n_q, m, mu, c_Q, c_K, C_p.copy(), c_s_hz, refine_every, backend,
                            limits)
         self.limits = limits if limits is not None and limits.active else None
+        arr = lambda v: None if v is None else np.broadcast_to(np.asarray(v, float), (n_q,))
+        if self.limits is not None:
+            lim = self.limits
+            self._r_lo, self._r_hi = arr(lim.r_min), arr(lim.r_max)
+            self._rd_max, self._rdd_max = arr(lim.rd_max), arr(lim.rdd_max)
         nb = self.use_backend(backend, "SVRMotionPlanner")
         W, nq = self.W, self.n_q
         depth = self.m + W + 1
@@ -296,6 +301,13 @@ class SVRMotionPlanner(CompiledBackend):
         return self.svr.full
 
     @property
+    def psi_max(self) -> float:
+        """The largest kernel value of the last prediction (0 while the window fills)."""
+        if not (self.svr_enabled and self.svr.n_active == self.W):
+            return 0.0
+        return float(self._kz[:self.W].max())
+
+    @property
     def out(self) -> np.ndarray:
         """``[r2_j, r2_dot_j, gamma_j]`` of the last step (valid until the next step)."""
         return self._bufs[1 - self._cur]
@@ -351,34 +363,32 @@ class SVRMotionPlanner(CompiledBackend):
         the fallback: when the newest input is far from every support input (largest kernel
         value below ``kernel_floor``), gamma = C_p xi (the SVR term, and its bias b, are an
         extrapolation there). Then Eq. (21) again and the bounds on r2_(j+1), r2_dot_(j+1)."""
-        lim, nq = self.limits, self.n_q
+        nq, floor = self.n_q, self.limits.kernel_floor
         st, nxt = self._bufs[cur], self._next[1 - cur]
         gamma = self._g_of[cur]
-        svr_term = self.svr_enabled and self.svr.n_active == self.W
-        self.fallback = bool(svr_term and lim.kernel_floor > 0.0
-                             and self._kz[:self.W].max() < lim.kernel_floor)
+        self.fallback = bool(floor > 0.0 and self.svr_enabled and self.svr.n_active == self.W
+                             and self.psi_max < floor)
         changed = self.fallback
         if self.fallback:
             self.C_p.dot(xi, gamma)
             self.n_fallback += 1
-        if lim.rdd_max is not None and np.any(np.abs(gamma) > lim.rdd_max):
-            np.clip(gamma, -lim.rdd_max, lim.rdd_max, out=gamma)
-            changed = True
-        if changed:
+        clipped = self._rdd_max is not None and bool(np.any(np.abs(gamma) > self._rdd_max))
+        if clipped:
+            np.clip(gamma, -self._rdd_max, self._rdd_max, out=gamma)
+        if changed or clipped:
             self._A.dot(st, nxt)                             # Eq. (21) with the new gamma
         r, rd = nxt[:nq], nxt[nq:]
-        hit = False
-        if lim.rd_max is not None and np.any(np.abs(rd) > lim.rd_max):
-            np.clip(rd, -lim.rd_max, lim.rd_max, out=rd)
-            hit = True
-        if lim.r_min is not None:
-            lo, hi = r < lim.r_min, r > lim.r_max
+        if self._rd_max is not None and np.any(np.abs(rd) > self._rd_max):
+            np.clip(rd, -self._rd_max, self._rd_max, out=rd)
+            clipped = True
+        if self._r_lo is not None:
+            lo, hi = r < self._r_lo, r > self._r_hi
             if lo.any() or hi.any():
-                np.clip(r, lim.r_min, lim.r_max, out=r)
+                np.clip(r, self._r_lo, self._r_hi, out=r)
                 rd[(lo & (rd < 0.0)) | (hi & (rd > 0.0))] = 0.0   # no motion further out
-                hit = True
-        self.limited = hit or (changed and not self.fallback)
-        self.n_limited += int(self.limited)
+                clipped = True
+        self.limited = clipped
+        self.n_limited += int(clipped)
 
     def _steady(self, j: int, learn: bool) -> bool:
         """The window is full of consecutive samples, learning goes on, no refine, and the lag
@@ -614,7 +624,9 @@ class SVRPlanner(Block):
                 Output("limited", 1, "1", description="1 when a bound on r2, r2_dot or gamma "
                                                       "acted in this step"),
                 Output("fallback", 1, "1", description="1 when gamma = C_p xi because max(psi) "
-                                                       "< kernel_floor")]
+                                                       "< kernel_floor"),
+                Output("psi_max", 1, "1", description="largest kernel value of psi (Eq. (40)) "
+                                                      "in this step; 0 before the window fills")]
 
     def setup(self) -> None:
         n = self.p.n_q
@@ -623,6 +635,7 @@ class SVRPlanner(Block):
         self.r, self.rd, self.rdd, self.y = outs["r"], outs["rd"], outs["rdd"], outs["y"]
         self.window_full = outs["window_full"]
         self.limited, self.fallback = outs["limited"], outs["fallback"]
+        self.psi_max = outs["psi_max"]
         self.core = SVRMotionPlanner(n, self.p.m, self.p.mu, self.p.c_Q, self.p.c_K,
                                      matrix(self.p.C_p, n, "C_p"), 1.0 / self.period_s,
                                      self.p.refine_every, self.p.backend,
@@ -653,6 +666,7 @@ class SVRPlanner(Block):
                                  else 0.0)
         self.limited.v[0] = 1.0 if core.limited else 0.0
         self.fallback.v[0] = 1.0 if core.fallback else 0.0
+        self.psi_max.v[0] = core.psi_max
 
     def _not_finite(self, t: float) -> str:
         bad = [f"{p.name} = {p.v.tolist()}" for p in (self.q, self.z_delta, self.xi)

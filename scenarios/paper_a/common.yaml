@@ -17,7 +17,13 @@ components:
     # the actuators' torque limit (plant/wrist.py's default, "light-power augmentation"); the
     # controller clips its command to the same number (&tau_max), and the report counts how
     # often it had to (metrics "clipped fraction" and "peak command" below)
-    parameters: {torque_limit_nm: &tau_max 1.0}
+    # and its range of motion (plant/wrist.py's defaults, AAOS normal values), which bounds
+    # the planner's r2 (&rud_lo ... &fe_hi)
+    parameters: {torque_limit_nm: &tau_max 1.0,
+                 rom_rud_min_rad: &rud_lo -0.5235987755982988,
+                 rom_rud_max_rad: &rud_hi 0.3490658503988659,
+                 rom_fe_min_rad: &fe_lo -1.2217304763960306,
+                 rom_fe_max_rad: &fe_hi 1.3962634015954636}
   human:
     fmu: human
     period: 4 ms                       # u1 at 250 Hz
@@ -32,7 +38,22 @@ components:
   planner:
     block: planners.svr.SVRPlanner
     period: 4 ms
-    parameters: {m: 25, mu: 25, c_Q: 1.0e-4, c_K: 1.0, C_p: 1.0}     # Eq. (49a-b)
+    parameters:
+      m: 25                            # Eq. (49a-b); at c_s = 250 Hz (the planner's period)
+      mu: 25                           # m = mu = 25 spans 0.1 s: the window's length, and so
+      c_Q: 1.0e-4                      # the kernel's conditioning, follow from c_s (issue 15)
+      c_K: 1.0
+      C_p: 1.0
+      # A motion planner must never command beyond the joint's range (issue 15): r2 stays in
+      # the plant's range of motion, |r2_dot| <= 5 rad/s and |gamma| <= 100 rad/s^2 (the
+      # paper's runs stay below 1 rad/s and 45 rad/s^2 while learning); when the newest input
+      # is far from every support input (max psi < 0.9: after the update stopped), gamma =
+      # C_p xi. The paper's unbounded planner: --set planner.kernel_floor=0 and the limits null.
+      r_min_rad: [*rud_lo, *fe_lo]
+      r_max_rad: [*rud_hi, *fe_hi]
+      rd_max_rad_s: 5.0
+      rdd_max_rad_s2: 100.0
+      kernel_floor: 0.9
   controller:
     block: controllers.adaptive.AdaptiveController
     period: 4 ms
@@ -69,7 +90,8 @@ connections:
   - planner.rdd -> controller.rdd
   - controller.tau -> plant.tau_exo    # u_e, u2 = J_ue^T u_e
 record: [plant.q, plant.qd, human.r1, human.tau, planner.r, controller.delta, controller.tau,
-         controller.tau_cmd, controller.p_hat]
+         controller.tau_cmd, controller.p_hat, planner.limited, planner.fallback,
+         planner.psi_max]
 metrics:
   - {name: "RMSE(r2 - r1)", kind: rmse, a: planner.r, b: human.r1, start: 5 s}
   - {name: "RMSE(q - r1)", kind: rmse, a: plant.q, b: human.r1, start: 5 s}
@@ -81,6 +103,8 @@ metrics:
   # saturation made visible: a result held by the torque limit is not a finding
   - {name: "clipped fraction", kind: clip_fraction, a: controller.tau_cmd, limit: *tau_max}
   - {name: "peak command", kind: max_abs, a: controller.tau_cmd}
+  - {name: "planner bound active", kind: mean, a: planner.limited}
+  - {name: "planner fallback active", kind: mean, a: planner.fallback}
 report:
   figures:
     - {title: "RUD: r1, q and r2", signals: ["human.r1[1]", "plant.q[1]", "planner.r[1]"]}

@@ -34,6 +34,6 @@ add_connections:
   - lowpass.y -> controller.q
   - lowpass.dy -> controller.qd
 record: [plant.q, plant.qd, human.r1, human.tau, planner.r, controller.delta, controller.tau,
-         controller.tau_cmd, controller.p_hat, controller.u_bmflc, lowpass.y, ekf.q_hat,
-         tremor.tau]
+         controller.tau_cmd, controller.p_hat, controller.u_bmflc, planner.limited,
+         planner.fallback, planner.psi_max, lowpass.y, ekf.q_hat, tremor.tau]
 report: {title: "Paper A, Fig. 8: disturbances, noise, tremor, EKF and IIR-3 at 2 Hz"}

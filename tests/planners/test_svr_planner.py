@@ -249,7 +249,7 @@ def test_block_declares_ports_with_units_and_eq49_defaults():
     assert ins == {"q": (2, "rad"), "z_delta": (2, "rad/s2"), "xi": (2, "rad/s")}
     assert outs == {"r": (2, "rad"), "rd": (2, "rad/s"), "rdd": (2, "rad/s2"),
                     "y": (2, "rad/s2"), "window_full": (1, "1"), "limited": (1, "1"),
-                    "fallback": (1, "1")}
+                    "fallback": (1, "1"), "psi_max": (1, "1")}
     assert blk.core.c_s == pytest.approx(250.0)
 
 
