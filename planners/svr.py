@@ -134,14 +134,18 @@ class MotionLimits:
     """Bounds on the planned motion (issue 15: a motion planner must never command beyond the
     joint's range). ``r_min``, ``r_max`` (rad, per coordinate) bound r2; ``rd_max`` (rad/s) and
     ``rdd_max`` (rad/s^2) bound |r2_dot| and |gamma|; None = unbounded. ``kernel_floor`` > 0:
-    when the largest kernel value of psi (Eq. (40)) is below it, the newest input lies outside
-    what the window knows and gamma = C_p xi (the fallback)."""
+    the fallback. The SVR term has full weight while the largest kernel value of psi
+    (Eq. (40)) is at least (1 + floor) / 2, none below the floor (the newest input lies outside
+    what the window knows), linearly between; what it loses goes to the impedance term
+    ``fallback_C_p xi`` (None: C_p xi), so far from the window r2 follows q."""
 
     r_min: tuple[float, ...] | None = None
     r_max: tuple[float, ...] | None = None
     rd_max: float | tuple[float, ...] | None = None
     rdd_max: float | tuple[float, ...] | None = None
     kernel_floor: float = 0.0
+    #: the impedance gain of the fallback (times I); None: C_p
+    fallback_C_p: float | None = None
 
     @property
     def active(self) -> bool:
@@ -269,7 +273,7 @@ class SVRMotionPlanner(CompiledBackend):
         return (_rebuild_planner, (self._init_args, ints, arrays))
 
     def reset(self) -> None:
-        self.limited = self.fallback = False     # whether a bound / the fallback acted last step
+        self.limited, self.fallback = False, 0.0  # a bound acted / the fallback's weight, last step
         self.n_limited = self.n_fallback = 0
         self.hist.reset()
         for b in self._bufs:
@@ -360,18 +364,30 @@ class SVRMotionPlanner(CompiledBackend):
 
     def _limit(self, cur: int, xi: np.ndarray) -> None:
         """The planned motion inside the joint's range and rates (:class:`MotionLimits`), and
-        the fallback: when the newest input is far from every support input (largest kernel
-        value below ``kernel_floor``), gamma = C_p xi (the SVR term, and its bias b, are an
-        extrapolation there). Then Eq. (21) again and the bounds on r2_(j+1), r2_dot_(j+1)."""
+        the fallback: the further the newest input from every support input, the less the SVR
+        term counts: with w = clip(2 (psi_max - floor) / (1 - floor), 0, 1),
+        gamma = w (SVR + C_p xi) + (1 - w) C_fb xi (the SVR term, and its bias b, are an
+        extrapolation far from the window: after the update stopped, Figs. 6-7, b alone drove
+        r2 to 6 rad). Then Eq. (21) again and the bounds on r2_(j+1), r2_dot_(j+1)."""
         nq, floor = self.n_q, self.limits.kernel_floor
         st, nxt = self._bufs[cur], self._next[1 - cur]
         gamma = self._g_of[cur]
-        self.fallback = bool(floor > 0.0 and self.svr_enabled and self.svr.n_active == self.W
-                             and self.psi_max < floor)
-        changed = self.fallback
-        if self.fallback:
-            self.C_p.dot(xi, gamma)
-            self.n_fallback += 1
+        svr_term = floor > 0.0 and self.svr_enabled and self.svr.n_active == self.W
+        w = 1.0
+        if svr_term:                           # weight of the SVR term: 0 below the floor,
+            psi = self.psi_max                 # 1 from (1 + floor) / 2 on, linear between
+            w = min(max(2.0 * (psi - floor) / (1.0 - floor), 0.0), 1.0)
+        self.fallback = 1.0 - w
+        changed = w < 1.0
+        if changed:
+            fb = self._cpxi
+            if self.limits.fallback_C_p is None:
+                self.C_p.dot(xi, fb)
+            else:
+                np.multiply(self.limits.fallback_C_p, xi, out=fb)
+            gamma *= w
+            gamma += (1.0 - w) * fb             # w (SVR + C_p xi) + (1 - w) C_fb xi
+            self.n_fallback += int(w < 0.5)
         clipped = self._rdd_max is not None and bool(np.any(np.abs(gamma) > self._rdd_max))
         if clipped:
             np.clip(gamma, -self._rdd_max, self._rdd_max, out=gamma)
@@ -382,10 +398,11 @@ class SVRMotionPlanner(CompiledBackend):
             np.clip(rd, -self._rd_max, self._rd_max, out=rd)
             clipped = True
         if self._r_lo is not None:
-            lo, hi = r < self._r_lo, r > self._r_hi
-            if lo.any() or hi.any():
+            lo, hi = r <= self._r_lo, r >= self._r_hi
+            push = (lo & (rd < 0.0)) | (hi & (rd > 0.0))        # at a bound, moving out
+            if push.any() or np.any(r < self._r_lo) or np.any(r > self._r_hi):
                 np.clip(r, self._r_lo, self._r_hi, out=r)
-                rd[(lo & (rd < 0.0)) | (hi & (rd > 0.0))] = 0.0   # no motion further out
+                rd[push] = 0.0
                 clipped = True
         self.limited = clipped
         self.n_limited += int(clipped)
@@ -551,7 +568,10 @@ class SVRPlannerParams(BlockParams):
     rd_max_rad_s: float | list[float] | None = Field(None, description="bound on |r2_dot|")
     rdd_max_rad_s2: float | list[float] | None = Field(None, description="bound on |gamma|")
     kernel_floor: float = Field(0.0, ge=0.0, lt=1.0,
-                                description="gamma = C_p xi when max(psi) is below it; 0 = off")
+                                description="the SVR term fades out as max(psi) falls from 1 to "
+                                            "this floor (gamma -> C_fb xi); 0 = off")
+    fallback_C_p: float | None = Field(None, gt=0.0, description="impedance gain C_fb of the "
+                                                                 "fallback (times I); None: C_p")
     backend: Backend = Field("auto", description="steady step compiled by numba or in numpy "
                                                  "(auto: numba when it imports)")
 
@@ -583,7 +603,7 @@ class SVRPlannerParams(BlockParams):
             return None if v is None else tuple(np.broadcast_to(np.asarray(v, float),
                                                                 (self.n_q,)).tolist())
         return MotionLimits(vec(self.r_min_rad), vec(self.r_max_rad), vec(self.rd_max_rad_s),
-                            vec(self.rdd_max_rad_s2), self.kernel_floor)
+                            vec(self.rdd_max_rad_s2), self.kernel_floor, self.fallback_C_p)
 
     @model_validator(mode="after")
     def _cp_shape(self):
@@ -623,8 +643,8 @@ class SVRPlanner(Block):
                 Output("window_full", 1, "1", description="1 once the window is full"),
                 Output("limited", 1, "1", description="1 when a bound on r2, r2_dot or gamma "
                                                       "acted in this step"),
-                Output("fallback", 1, "1", description="1 when gamma = C_p xi because max(psi) "
-                                                       "< kernel_floor"),
+                Output("fallback", 1, "1", description="weight of the fallback C_fb xi in gamma "
+                                                       "(0: the SVR term, 1: far from the window)"),
                 Output("psi_max", 1, "1", description="largest kernel value of psi (Eq. (40)) "
                                                       "in this step; 0 before the window fills")]
 
@@ -665,7 +685,7 @@ class SVRPlanner(Block):
         self.window_full.v[0] = (1.0 if core.svr.n_active == core.W and core.svr_enabled
                                  else 0.0)
         self.limited.v[0] = 1.0 if core.limited else 0.0
-        self.fallback.v[0] = 1.0 if core.fallback else 0.0
+        self.fallback.v[0] = core.fallback
         self.psi_max.v[0] = core.psi_max
 
     def _not_finite(self, t: float) -> str:

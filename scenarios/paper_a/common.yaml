@@ -45,15 +45,19 @@ components:
       c_K: 1.0
       C_p: 1.0
       # A motion planner must never command beyond the joint's range (issue 15): r2 stays in
-      # the plant's range of motion, |r2_dot| <= 5 rad/s and |gamma| <= 100 rad/s^2 (the
-      # paper's runs stay below 1 rad/s and 45 rad/s^2 while learning); when the newest input
-      # is far from every support input (max psi < 0.9: after the update stopped), gamma =
-      # C_p xi. The paper's unbounded planner: --set planner.kernel_floor=0 and the limits null.
+      # the plant's range of motion, |r2_dot| <= 5 rad/s and |gamma| <= 300 rad/s^2 (about
+      # what 1 N.m gives the 3.5e-3 kg.m^2 hand; while learning the runs stay below 1 rad/s
+      # and, with m = 25, 45 rad/s^2). Far from every support input (max psi below 0.95,
+      # nothing of it at 0.9: after the update stopped, Figs. 6-7) the SVR term fades out for
+      # 16 xi, a critically damped follower of q (C_fb = 4 K1): r2 follows the wearer, where
+      # the frozen SVR's bias b drove r2 to 6 rad. The paper's planner: --set
+      # planner.kernel_floor=0 (and the limits null for the unbounded one).
       r_min_rad: [*rud_lo, *fe_lo]
       r_max_rad: [*rud_hi, *fe_hi]
       rd_max_rad_s: 5.0
-      rdd_max_rad_s2: 100.0
+      rdd_max_rad_s2: 300.0
       kernel_floor: 0.9
+      fallback_C_p: 16.0
   controller:
     block: controllers.adaptive.AdaptiveController
     period: 4 ms
@@ -104,7 +108,7 @@ metrics:
   - {name: "clipped fraction", kind: clip_fraction, a: controller.tau_cmd, limit: *tau_max}
   - {name: "peak command", kind: max_abs, a: controller.tau_cmd}
   - {name: "planner bound active", kind: mean, a: planner.limited}
-  - {name: "planner fallback active", kind: mean, a: planner.fallback}
+  - {name: "planner fallback weight", kind: mean, a: planner.fallback}
 report:
   figures:
     - {title: "RUD: r1, q and r2", signals: ["human.r1[1]", "plant.q[1]", "planner.r[1]"]}
