@@ -61,17 +61,26 @@ BMFLC through Eq. (11b)
 -----------------------
 With ``bmflc: true``, J_p gets, per joint j and per frequency f_r of the band, the columns
 ``sin(2 pi f_r t) e_j`` and ``cos(2 pi f_r t) e_j``; their amplitudes are adapted by Eq. (11b)
-with the gain ``Gamma_bmflc_inv`` (scalar, N.m/rad) and give the generalized torque
-``u_bmflc`` that cancels the tremor torque (the tremor is an uncertain part of h, Asm. 2).
-Each harmonic pair acts like a resonant term ``g s / (s^2 + omega_r^2)`` in parallel with
-``u_b = -R xi``. The paper gives no value for g; the sampled loop bounds it, roughly in
-proportion to the inertia. Measured at T = 4 ms: on plant.wrist_model.WristModel (M about
-3.5e-3 kg.m^2, ``R: 0.0625``, a 4-sine 3-6 Hz tremor torque) g = 0.5 is stable and lowers the
-3-6 Hz power of the tracking error by 20-22 dB (g = 0.1: 7-10 dB), g = 1 diverges; on the test
-arm of tests/controllers (M 0.07-0.8 kg.m^2, R = 16) g = 100 is stable, g = 200 is not. The
-default 0.5 is for the wrist. By default the error that drives the harmonics is xi of the
-inputs q, qd; with ``bmflc_input: raw`` it is xi of two extra inputs ``q_raw``, ``qd_raw``
-(e.g. the EKF estimate before the 2 Hz low-pass, which still contains the tremor).
+with the gain ``Gamma_bmflc_inv`` (g, N.m/rad per line) and give the generalized torque
+``u_bmflc`` that cancels the tremor torque (the tremor is an uncertain part of h, Asm. 2);
+:class:`controllers.bmflc.HarmonicCompensator` holds them, with leakage
+(``bmflc_leakage_per_s``) and an optional band-pass on the driving error
+(``bmflc_input_band_hz``). By default the error is xi of the inputs q, qd; with
+``bmflc_input: raw`` it is xi of two extra inputs ``q_raw``, ``qd_raw`` (e.g. the EKF estimate
+before the 2 Hz low-pass, which still contains the tremor). The paper gives no value for g.
+Each line acts like a resonator ``g s / (s^2 + omega_r^2)``; above the band the bank acts like
+a stiffness of about 1.2 g per line, which the sampled loop bounds: on the paper A loop of
+Fig. 9 (31 lines, EKF, IIR-3, wearer, 4 ms hold) g > 0.33 is unstable at 10.7 Hz and 0.15 keeps
+a gain margin of 2.2 (controllers/loop_analysis.py; the earlier "g = 0.5 is stable" was
+measured without the EKF and the wearer). On the test arm of tests/controllers (M 0.07-0.8
+kg.m^2, R = 16) g = 100 is stable, g = 200 is not.
+
+Torque limit, anti-windup, projection
+-------------------------------------
+``tau_cmd`` is u_e before the limit ``tau_max_nm``, ``tau`` after it. On a step whose command
+was clipped neither p_tilde_hat nor the BMFLC weights are updated (``freeze_when_saturated``).
+``p_bounds_rel: [lo, hi]`` projects each adapted estimate onto [lo, hi] times its known value
+after each Euler step of Eq. (11b) (box clipping: the projection for a diagonal Gamma^-1).
 
 Speed: the numba step
 ---------------------

@@ -94,7 +94,6 @@ arrays are views into one arena, which a plain copy would split).
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
 from math import isfinite as _isfinite
 from types import ModuleType
 from typing import Literal
@@ -105,6 +104,7 @@ from pydantic import Field, field_validator, model_validator
 from cosim import kernels
 from cosim.block import Block, BlockParams, Input, Output, matrix, tunable
 from cosim.kernels import CompiledBackend
+from planners._svr_limits import MotionLimits, apply_limits
 from planners._svr_math import Arena, LagHistory, OnlineLSSVR, rbf_sqdist_matrix
 
 __all__ = ["MotionLimits", "SVRMotionPlanner", "SVRPlanner", "numba_available"]
@@ -127,30 +127,6 @@ def _warm_up(_module: ModuleType) -> None:
 def numba_available() -> bool:
     """Whether the numba backend can be used in this process."""
     return kernels.load_kernels(_KERNELS, _warm_up) is not None
-
-
-@dataclass(frozen=True)
-class MotionLimits:
-    """Bounds on the planned motion (issue 15: a motion planner must never command beyond the
-    joint's range). ``r_min``, ``r_max`` (rad, per coordinate) bound r2; ``rd_max`` (rad/s) and
-    ``rdd_max`` (rad/s^2) bound |r2_dot| and |gamma|; None = unbounded. ``kernel_floor`` > 0:
-    the fallback. The SVR term has full weight while the largest kernel value of psi
-    (Eq. (40)) is at least (1 + floor) / 2, none below the floor (the newest input lies outside
-    what the window knows), linearly between; what it loses goes to the impedance term
-    ``fallback_C_p xi`` (None: C_p xi), so far from the window r2 follows q."""
-
-    r_min: tuple[float, ...] | None = None
-    r_max: tuple[float, ...] | None = None
-    rd_max: float | tuple[float, ...] | None = None
-    rdd_max: float | tuple[float, ...] | None = None
-    kernel_floor: float = 0.0
-    #: the impedance gain of the fallback (times I); None: C_p
-    fallback_C_p: float | None = None
-
-    @property
-    def active(self) -> bool:
-        return (self.r_min is not None or self.rd_max is not None or self.rdd_max is not None
-                or self.kernel_floor > 0.0)
 
 
 # ufuncs called with a positional ``out`` in the hot path (measurably cheaper than keywords)
@@ -200,11 +176,8 @@ class SVRMotionPlanner(CompiledBackend):
         self._init_args = (n_q, m, mu, c_Q, c_K, C_p.copy(), c_s_hz, refine_every, backend,
                            limits)
         self.limits = limits if limits is not None and limits.active else None
-        arr = lambda v: None if v is None else np.broadcast_to(np.asarray(v, float), (n_q,))
         if self.limits is not None:
-            lim = self.limits
-            self._r_lo, self._r_hi = arr(lim.r_min), arr(lim.r_max)
-            self._rd_max, self._rdd_max = arr(lim.rd_max), arr(lim.rdd_max)
+            self._r_lo, self._r_hi, self._rd_max, self._rdd_max = self.limits.arrays(n_q)
         nb = self.use_backend(backend, "SVRMotionPlanner")
         W, nq = self.W, self.n_q
         depth = self.m + W + 1
@@ -363,49 +336,7 @@ class SVRMotionPlanner(CompiledBackend):
         return st
 
     def _limit(self, cur: int, xi: np.ndarray) -> None:
-        """The planned motion inside the joint's range and rates (:class:`MotionLimits`), and
-        the fallback: the further the newest input from every support input, the less the SVR
-        term counts: with w = clip(2 (psi_max - floor) / (1 - floor), 0, 1),
-        gamma = w (SVR + C_p xi) + (1 - w) C_fb xi (the SVR term, and its bias b, are an
-        extrapolation far from the window: after the update stopped, Figs. 6-7, b alone drove
-        r2 to 6 rad). Then Eq. (21) again and the bounds on r2_(j+1), r2_dot_(j+1)."""
-        nq, floor = self.n_q, self.limits.kernel_floor
-        st, nxt = self._bufs[cur], self._next[1 - cur]
-        gamma = self._g_of[cur]
-        svr_term = floor > 0.0 and self.svr_enabled and self.svr.n_active == self.W
-        w = 1.0
-        if svr_term:                           # weight of the SVR term: 0 below the floor,
-            psi = self.psi_max                 # 1 from (1 + floor) / 2 on, linear between
-            w = min(max(2.0 * (psi - floor) / (1.0 - floor), 0.0), 1.0)
-        self.fallback = 1.0 - w
-        changed = w < 1.0
-        if changed:
-            fb = self._cpxi
-            if self.limits.fallback_C_p is None:
-                self.C_p.dot(xi, fb)
-            else:
-                np.multiply(self.limits.fallback_C_p, xi, out=fb)
-            gamma *= w
-            gamma += (1.0 - w) * fb             # w (SVR + C_p xi) + (1 - w) C_fb xi
-            self.n_fallback += int(w < 0.5)
-        clipped = self._rdd_max is not None and bool(np.any(np.abs(gamma) > self._rdd_max))
-        if clipped:
-            np.clip(gamma, -self._rdd_max, self._rdd_max, out=gamma)
-        if changed or clipped:
-            self._A.dot(st, nxt)                             # Eq. (21) with the new gamma
-        r, rd = nxt[:nq], nxt[nq:]
-        if self._rd_max is not None and np.any(np.abs(rd) > self._rd_max):
-            np.clip(rd, -self._rd_max, self._rd_max, out=rd)
-            clipped = True
-        if self._r_lo is not None:
-            lo, hi = r <= self._r_lo, r >= self._r_hi
-            push = (lo & (rd < 0.0)) | (hi & (rd > 0.0))        # at a bound, moving out
-            if push.any() or np.any(r < self._r_lo) or np.any(r > self._r_hi):
-                np.clip(r, self._r_lo, self._r_hi, out=r)
-                rd[push] = 0.0
-                clipped = True
-        self.limited = clipped
-        self.n_limited += int(clipped)
+        apply_limits(self, cur, xi)
 
     def _steady(self, j: int, learn: bool) -> bool:
         """The window is full of consecutive samples, learning goes on, no refine, and the lag

@@ -7,8 +7,11 @@ name: paper_a_fig8_disturbed
 components:
   tremor:
     fmu: tremor
-    parameters: {amplitude_nm: 0.2, f_lo_hz: 3.0, f_hi_hz: 6.0, dist_amplitude_nm: 0.05,
-                 dist_f_lo_hz: 10.0, dist_f_hi_hz: 30.0}
+    # the fundamental in 3-6 Hz, as the paper's; a real tremor also carries a 2nd harmonic
+    # (here 0.2 of it: energy at 6-12 Hz, outside the paper's band, which neither the BMFLC's
+    # band nor the "3-6 Hz power" metric covers; 0 gives the paper's band only)
+    parameters: {amplitude_nm: 0.2, f_lo_hz: 3.0, f_hi_hz: 6.0, harmonic2_ratio: 0.2,
+                 dist_amplitude_nm: 0.05, dist_f_lo_hz: 10.0, dist_f_hi_hz: 30.0}
   noise:
     fmu: sensor_filter
     parameters: {noise: 2, noise_std: 0.005, noise_corner_hz: 10.0, filter_on: false}

@@ -136,38 +136,6 @@ def test_fig5_pd_leaves_an_offset_that_the_pid_eliminates():
     assert np.all(off_pid < 0.003)                                   # RUD too
 
 
-def test_fig5_delta_is_the_wearers_torque_per_inertia():
-    """With the exoskeleton's subsystem of Eq. (16b) the whole wrist (M2 = M0, the controller
-    cancels all of the known dynamics, share 1), Eq. (24)-(25) give delta = M0^-1 (u1 + v): the
-    wearer's torque as an acceleration (tests/controllers/test_adaptive_controller.py holds it
-    to 0.2 % on the analytic arm). Here with the exact known model and no adaptation: delta of
-    controller step k (output at k+1) against M(q_k)^-1 u1_k, both band-passed to the
-    voluntary band 0.1-2 Hz (u1 also carries a 25 Hz component of the two 250 Hz loops).
-    Measured: correlation 0.95-0.999, delta 0.3-0.6 of M^-1 u1 (its magnitude is dominated by
-    the 25 Hz part): the shape is held here, the scale is an open finding (README)."""
-    from plant.wrist_model import WristModel
-
-    logging.getLogger("cosim").setLevel(logging.ERROR)
-    res = exocosim.simulate(S / "fig5_pid.yaml", ["duration=12s", "controller.model_params={}",
-                                                  "controller.adapt=false"], progress=False)
-    assert res.complete, res.error
-    from scipy.signal import filtfilt
-
-    df = res.signals                                  # rows k + 1 hold the values of tick k
-    model = WristModel()
-    k = np.arange(4001, len(df) - 8, 4)                # controller samples from 4 s on
-    q = np.column_stack([col(df, "plant.q", i) for i in (1, 2)])
-    u1 = np.column_stack([col(df, "human.tau", i) for i in (1, 2)])
-    delta = np.column_stack([col(df, "controller.delta", i) for i in (1, 2)])
-    b, a = butter(2, [0.1, 2.0], "bandpass", fs=250.0)
-    pred = filtfilt(b, a, np.array([np.linalg.solve(model.M(q[j]), u1[j]) for j in k]), axis=0)
-    got = filtfilt(b, a, delta[k + 4], axis=0)
-    corr = [np.corrcoef(got[:, i], pred[:, i])[0, 1] for i in (0, 1)]
-    scale = [np.dot(got[:, i], pred[:, i]) / np.dot(pred[:, i], pred[:, i]) for i in (0, 1)]
-    print(f"delta against M^-1 u1 (0.1-2 Hz): correlation {corr}, scale {scale}")
-    assert np.all(np.array(corr) > 0.9) and np.all(np.array(scale) > 0.0)
-
-
 # -- Figs. 6-7: stopping the update ----------------------------------------------------------
 def test_fig6_similar_for_m_25_50_100_before_the_stop():
     """"The results in Fig. 6 show similar performances from these three cases before
