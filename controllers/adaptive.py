@@ -36,7 +36,7 @@ the number listed as R^-1 were the gain itself; and on a wrist with inertia of a
 kg.m^2, R = 16 at T = 4 ms makes the sampled loop unstable (pole 1 - T R / M far below -1),
 while ``R: 0.0625`` tracks. Choose per plant; the default follows Eq. (49) literally.
 Likewise Gamma^-1 = I (Eq. (49b)) depends on how p is parameterised: with the 24 parameters of
-plant.wrist_model.WristModel and ``R: 0.0625`` it diverges within 0.1 s at T = 4 ms, while
+plant.wrist.reduced.WristModel and ``R: 0.0625`` it diverges within 0.1 s at T = 4 ms, while
 ``Gamma_inv: 0.1`` is stable.
 
 Interaction estimate, Eq. (24)-(26)
@@ -86,7 +86,7 @@ Speed: the numba step
 ---------------------
 ``backend: auto`` (default) runs each step as two compiled calls when the configuration
 allows it: the known model's ``bind_control_terms(rows)`` (M, C, h, J_ue and the linear parts
-of the needed regressor rows at (q, qd); :meth:`plant.wrist_model.WristModel.control_terms`
+of the needed regressor rows at (q, qd); :meth:`plant.wrist.reduced.WristModel.control_terms`
 documents the layout) and :func:`controllers._adaptive_numba.adaptive_step` (the law above,
 in the numpy step's order of operations). Only the rows of J_p that contribute are evaluated:
 the adapted parameters (nonzero rows of Gamma^-1) and those with a nonzero p_tilde_hat. It
@@ -139,7 +139,7 @@ class AdaptiveController(Block, CompiledBackend):
     class Params(BlockParams):
         n_q: int = 2
         #: the known model: a class path (cosim.classpath), a class, or a RigidBodyModel
-        model: Any = "plant.wrist_model.WristModel"
+        model: Any = "plant.wrist.reduced.WristModel"
         model_params: dict[str, Any] = {}
         # tunable: gains, adaptation switches and limits (events may change them); fixed:
         # n_q, model, model_params, M2, the BMFLC band, step and input, backend

@@ -72,7 +72,7 @@ class LoopConfig:
 def wrist_linear(params: dict, q_op: tuple[float, float]) -> tuple[np.ndarray, ...]:
     """M, K = dh/dq, D = dh/dqd of the reduced wrist model at (q_op, 0), by central
     differences."""
-    from plant.wrist_model import WristModel
+    from plant.wrist import WristModel
 
     model = WristModel(**params)
     q = np.asarray(q_op, dtype=float)

@@ -81,7 +81,7 @@ def test_fast_part_against_ode_ekf_and_filter():
     """One second of the 1 ms chain under a held torque sequence: the plant against solve_ivp
     on the nonlinear reduced wrist (a small excursion), q_hat against the EKF block's own
     steady-state filter, q_bar against lfilter with the same Butterworth."""
-    from plant.wrist_model import WristModel
+    from plant.wrist import WristModel
 
     cfg = LoopConfig()
     A, B, C, _ = fast_system(cfg)
