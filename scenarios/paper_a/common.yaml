@@ -14,11 +14,12 @@ seed: 7
 components:
   plant:
     fmu: wrist_plant
-    # the actuators' torque limit (plant/wrist.py's default, "light-power augmentation"); the
-    # controller clips its command to the same number (&tau_max), and the report counts how
-    # often it had to (metrics "clipped fraction" and "peak command" below)
-    # and its range of motion (plant/wrist.py's defaults, AAOS normal values), which bounds
-    # the planner's r2 (&rud_lo ... &fe_hi)
+    # the actuators' torque limit (plant/wrist/params.py's default, "light-power
+    # augmentation"): the controller clips its command to the same number (&tau_max), and the
+    # report counts how often it had to (metrics "clipped fraction" and "peak command"); and
+    # the range of motion of the wrist contract (plant/contracts/wrist.yaml, AAOS normal
+    # values), which bounds the planner's r2 (&rud_lo ... &fe_hi;
+    # tests/evals/test_paper_a_scenarios.py checks both against the plant's)
     parameters: {torque_limit_nm: &tau_max 1.0,
                  rom_rud_min_rad: &rud_lo -0.5235987755982988,
                  rom_rud_max_rad: &rud_hi 0.3490658503988659,

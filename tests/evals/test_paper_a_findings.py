@@ -25,7 +25,7 @@ from cosim import metrics
 S = Path(__file__).resolve().parents[2] / "scenarios" / "paper_a"
 pytestmark = pytest.mark.slow
 DT = 1e-3
-#: the wrist's range of motion (plant/wrist.py; RUD, FE) and the soft-stop margin beyond it
+#: the wrist's range of motion (plant/contracts/wrist.yaml; RUD, FE) and the soft-stop margin beyond it
 ROM = np.array([[-30.0, 20.0], [-70.0, 80.0]]) * np.pi / 180
 STOP_MARGIN_RAD = 0.1
 #: Figs. 6-7 shortened: the update stops at 15 s of 30 s
