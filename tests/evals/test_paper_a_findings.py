@@ -136,6 +136,46 @@ def test_fig5_pd_leaves_an_offset_that_the_pid_eliminates():
     assert np.all(off_pid < 0.003)                                   # RUD too
 
 
+@pytest.mark.parametrize("mode", ["impedance", "svr"])
+def test_fig5_delta_is_the_wearers_torque_per_inertia(mode):
+    """M2 = M0 (the controller cancels all of the known dynamics, share 1): by Eq. (16b), (18)
+    the exoskeleton's subsystem is the whole wrist, lambda = u1 and Eq. (24)-(25) give
+    delta = M0^-1 (u1 + v), the wearer's torque as an acceleration. With the exact known model,
+    no adaptation (v = 0) and the impedance planner, delta of controller step k (output at
+    k + 1) equals M(q_k)^-1 u1_k to 2 %. With the SVR term the identity is lost to the
+    sampling: the planner's gamma then oscillates near 24 Hz (98 % of its power above 10 Hz,
+    u1 follows), which delta's 4 ms differences of Eq. (26) do not resolve - a departure the
+    README records (the SVR closes a delayed acceleration loop: gamma_j is fitted to
+    q_ddot_(j-1))."""
+    from scipy.signal import welch
+
+    from plant.wrist import WristModel
+
+    logging.getLogger("cosim").setLevel(logging.ERROR)
+    res = exocosim.simulate(S / "fig5_pid.yaml", [
+        "duration=12s", "controller.model_params={}", "controller.adapt=false",
+        f"planner.mode={mode}", "record=[plant.q, human.tau, controller.delta, planner.rdd]"],
+        progress=False)
+    assert res.complete, res.error
+    df = res.signals                                  # row k + 1 holds the values of tick k
+    model = WristModel()
+    k = np.arange(4001, len(df) - 8, 4)                # controller samples from 4 s on
+    q = np.column_stack([col(df, "plant.q", i) for i in (1, 2)])
+    u1 = np.column_stack([col(df, "human.tau", i) for i in (1, 2)])
+    delta = np.column_stack([col(df, "controller.delta", i) for i in (1, 2)])
+    pred = np.array([np.linalg.solve(model.M(q[j]), u1[j]) for j in k])
+    err = np.sqrt(np.mean((delta[k + 4] - pred) ** 2, axis=0) / np.mean(pred ** 2, axis=0))
+    g = col(df, "planner.rdd", 1)[4000:]
+    f, P = welch(g - g.mean(), fs=1000.0, nperseg=2048)
+    high = P[f > 10.0].sum() / P.sum()
+    print(f"{mode}: relative RMS of delta - M^-1 u1 {err}; gamma's power above 10 Hz {high:.3f}"
+          f" (peak {f[np.argmax(P)]:.1f} Hz)")
+    if mode == "impedance":
+        assert np.all(err < 0.03) and high < 0.01
+    else:
+        assert np.all(err > 0.3) and high > 0.9
+
+
 # -- Figs. 6-7: stopping the update ----------------------------------------------------------
 def test_fig6_similar_for_m_25_50_100_before_the_stop():
     """"The results in Fig. 6 show similar performances from these three cases before
