@@ -25,7 +25,7 @@ from cosim import metrics
 S = Path(__file__).resolve().parents[2] / "scenarios" / "paper_a"
 pytestmark = pytest.mark.slow
 DT = 1e-3
-#: the wrist's range of motion (plant/contracts/wrist.yaml; RUD, FE) and the soft-stop margin beyond it
+#: the range of motion (plant/contracts/wrist.yaml; RUD, FE) and the soft-stop margin past it
 ROM = np.array([[-30.0, 20.0], [-70.0, 80.0]]) * np.pi / 180
 STOP_MARGIN_RAD = 0.1
 #: Figs. 6-7 shortened: the update stops at 15 s of 30 s
@@ -205,6 +205,10 @@ def test_fig6_7_after_the_stop_r2_deviates_delta_rises_and_both_stay_bounded(m):
     assert np.all(e_after > 1.5 * e_before)                        # deviates
     assert np.all(d_after > 2.0 * d_online) and np.all(d_after > 2.0 * d_before)
     assert np.all(np.isfinite(d_after))
+    p = stop[[c for c in stop.columns if c.startswith("controller.p_hat")]].to_numpy()
+    known = p[0] != 0.0
+    ratio = p[:, known] / p[0, known]                 # the projection holds them (issue 15:
+    assert np.all((ratio >= 0.25 - 1e-12) & (ratio <= 4.0 + 1e-12))   # K_rud went 2 -> 282)
     for i in (1, 2):
         r2, q = col(after, "planner.r", i), col(after, "plant.q", i)
         lo, hi = ROM[i - 1]
