@@ -177,9 +177,9 @@ class AdaptiveController(Block, CompiledBackend):
         bmflc: bool = tunable(False)
         bmflc_band_hz: tuple[float, float] = (3.0, 6.0)
         bmflc_step_hz: float = 0.1
-        #: Eq. (11b)'s gain on each harmonic amplitude (N.m/rad per line); see
-        #: controllers.bmflc.HarmonicCompensator and controllers.loop_analysis for its bound
-        Gamma_bmflc_inv: float = tunable(0.5)
+        #: Eq. (11b)'s gain on each harmonic amplitude (N.m/rad per line); 0.15 keeps a gain
+        #: margin of 2.2 on the wrist loop of Fig. 9 (controllers.loop_analysis)
+        Gamma_bmflc_inv: float = tunable(0.15)
         #: leakage sigma of the BMFLC weights (1/s): W_dot = -g x xi - sigma W
         bmflc_leakage_per_s: float = tunable(0.0)
         #: band-pass (2nd-order Butterworth, Hz) on the error that drives the weights; None = off
