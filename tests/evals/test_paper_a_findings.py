@@ -234,6 +234,18 @@ def test_fig6_default_fallback_keeps_following_the_wearer_after_the_stop(m):
 
 
 # -- Figs. 8-10: disturbances, filters, BMFLC ------------------------------------------------
+def _lag_reads_a_delay() -> bool:
+    """Whether metrics.lag reads a 0.16 s delay of a 0.2-0.4 Hz signal on a 10 s window within
+    10 % (the estimator before issue 16's fix read such delays low by up to half)."""
+    t = np.arange(0, 10.5, DT)
+    x = np.sin(2 * np.pi * 0.23 * t) + 0.7 * np.sin(2 * np.pi * 0.37 * t + 1.0)
+    d = 160
+    return abs(metrics.lag(x[:-d], x[d:], DT) - d * DT) < 0.1 * d * DT   # x[:-d] lags
+
+
+@pytest.mark.xfail(not _lag_reads_a_delay(), strict=False,
+                   reason="needs the unbiased lag estimator of issue 16 (cosim/metrics.py on "
+                          "h-tests); measured with it: filter lag 0.141, 0.159 s")
 def test_fig8_the_iir_filter_delays_q_bar_and_r2():
     """"We also observe a significant delay of q and r2 from r1, which is mainly caused by the
     IIR filter ... the trajectories of planned reference r2 based on the low-pass filtered
