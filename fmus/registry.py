@@ -27,7 +27,7 @@ from cosim.errors import BuildError
 log = logging.getLogger(__name__)
 
 #: modules that call :func:`register` on import
-_PROVIDERS = ("fmus.signal_build", "fmus.python_plant")
+_PROVIDERS = ("fmus.signal_build", "fmus.python_plant", "fmus.native_build")
 
 #: where built FMUs go (ignored by git). EXOCOSIM_FMU_BUILD overrides it.
 BUILD_DIR = Path(os.environ.get("EXOCOSIM_FMU_BUILD", Path(__file__).resolve().parent / "build"))

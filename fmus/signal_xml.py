@@ -12,6 +12,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
+from fmus.fmi_units import base_units
 from fmus.signal_spec import UNITS, FMUSpec, Start, Var
 
 GENERATION_TOOL = "exocosim (fmus/signal_build.py)"
@@ -59,15 +60,20 @@ def fmt(value: Start, type_: str) -> str:
 
 def _units(spec: FMUSpec) -> list[str]:
     used = {"s"} | {v.unit for v in spec.variables if v.unit is not None}
-    return [u for u in UNITS if u in used]
+    return [u for u in UNITS if u in used] + sorted(used - set(UNITS))
+
+
+def _base_units(name: str) -> dict[str, int]:
+    """SI base-unit exponents: the table of the signal FMUs, else parsed (fmus/fmi_units.py)."""
+    return UNITS[name] if name in UNITS else base_units(name)
 
 
 def _unit_definitions(root: ET.Element, spec: FMUSpec) -> None:
     defs = ET.SubElement(root, "UnitDefinitions")
     for name in _units(spec):
         unit = ET.SubElement(defs, "Unit", name=name)
-        if UNITS[name]:
-            ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
+        if _base_units(name):
+            ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in _base_units(name).items()})
 
 
 def _common_tail(root: ET.Element, spec: FMUSpec) -> None:
@@ -272,6 +278,17 @@ def _c_checks(spec: FMUSpec) -> list[str]:
     return lines
 
 
+def _c_channel_check() -> list[str]:
+    """The check that the structural channel count ``n`` is the one the FMU was built for."""
+    return [
+        "    if (v->n != N_CH) {",
+        '        model_log(env, MS_ERROR, "parameter n = %d: this FMU was built for n = %d '
+        "channels. n is structural: request a build with n = %d (a scenario sets n in the "
+        "parameters; in Python fmus.registry.builtin_path('%s', n=%d))\", v->n, N_CH, v->n, "
+        "MODEL_IDENTIFIER, v->n);",
+        "        bad++;", "    }"]
+
+
 def c_header(spec: FMUSpec, n: int, token: str) -> str:
     """The generated ``<name>_vars.h``: the Vars struct, value-reference table, start values
     and range checks. Included by exactly one C file, the model."""
@@ -306,12 +323,8 @@ def c_header(spec: FMUSpec, n: int, token: str) -> str:
         *[f"    free(v->{s});\n    v->{s} = NULL;" for s in strings], "    (void)v;", "}", "",
         "/* range checks of the declared parameters; returns the number of problems logged */",
         "static int vars_check(const Vars *v, const ModelEnv *env) {", "    int bad = 0;",
-        "    if (v->n != N_CH) {",
-        '        model_log(env, MS_ERROR, "parameter n = %d: this FMU was built for n = %d '
-        "channels. n is structural: request a build with n = %d (a scenario sets n in the "
-        "parameters; in Python fmus.registry.builtin_path('%s', n=%d))\", v->n, N_CH, v->n, "
-        "MODEL_IDENTIFIER, v->n);",
-        "        bad++;", "    }", *_c_checks(spec), "    return bad;", "}", "",
+        *(_c_channel_check() if any(v.name == "n" for v in spec.variables) else []),
+        *_c_checks(spec), "    (void)env;", "    return bad;", "}", "",
         "#endif", ""]
     return "\n".join(lines)
 

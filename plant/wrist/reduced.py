@@ -149,11 +149,19 @@ class WristModel:
         self._nb = _resolve_backend(backend)
         self.backend = "python" if self._nb is None else "numba"
         if self._nb is not None:
-            self._consts = self._nb.pack_consts(
-                self._d, self._g, self._attach, self._pivot_y, self._L, self._theta0, self._r,
-                self._branch, self._k, self._dmp, self._lo, self._hi, self._p)
+            self._consts = self.kernel_constants()
             self._kbuf = np.empty(16)
             self._hbuf = np.empty(2)
+
+    def kernel_constants(self) -> np.ndarray:
+        """The constants ``cs`` the compiled kernels read (plant.wrist.kernels.CONSTS, then
+        the parameter vector p): the numba backend's and the native FMU's (plant/wrist/
+        native.py)."""
+        from .kernels import pack_consts  # numba is needed only here (kernels import it)
+
+        return pack_consts(self._d, self._g, self._attach, self._pivot_y, self._L,
+                           self._theta0, self._r, self._branch, self._k, self._dmp, self._lo,
+                           self._hi, self._p)
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
