@@ -97,6 +97,27 @@ def c_build(module: str, **structural: int) -> signal_build.CBuild:
     return signal_build.CBuild(spec, n, (), generated, CFLAGS)
 
 
+def compile_kernels(module: str, folder: Path | str, **structural: int) -> Path:
+    """The translated kernels of ``module`` alone as a shared library in ``folder`` (entry
+    points visible), for tests that call the C through ctypes; built exactly as in the FMU
+    but for the visibility flag."""
+    import subprocess
+
+    b = c_build(module, **structural)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    fmu = b.spec.name
+    for name, text in b.generated.items():
+        (folder / name).write_text(text)
+    lib = folder / f"{fmu}_kernels.so"
+    flags = [f for f in CFLAGS if f != "-fvisibility=hidden"]
+    cmd = [*signal_build.find_compiler(), *flags, "-o", str(lib), f"{fmu}_kernels.c", "-lm"]
+    res = subprocess.run(cmd, cwd=folder, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise BuildError(f"compiling the kernels of {fmu} failed:\n{res.stderr.strip()}")
+    return lib
+
+
 def build(module: str, out_path: Path | str, fmi_version: str = "2.0", **structural: int
           ) -> None:
     """Build the native FMU of ``module`` into ``out_path`` (the registry's build callback)."""
