@@ -153,10 +153,10 @@ class NativeSeaArm:
         self.work = dynamics.scratch(n)
         q = np.zeros(n) if q0 is None else np.asarray(q0, dtype=float)
         qd = np.zeros(n) if qd0 is None else np.asarray(qd0, dtype=float)
-        self.x = np.concatenate([q, qd, q, qd])
         M, nl = np.empty((n, n)), np.empty(n)
-        dynamics.smooth_terms(*self.chain, self.x, np.zeros(n), M, nl, self.work)
-        self.x[2 * n:3 * n] = q - nl / self.jp[:, 0]            # theta0 = q0 + g(q0) / K
+        at_rest = np.concatenate([q, np.zeros(3 * n)])          # g(q0) alone: C(q0, 0) = 0
+        dynamics.smooth_terms(*self.chain, at_rest, np.zeros(n), M, nl, self.work)
+        self.x = np.concatenate([q, qd, q - nl / self.jp[:, 0], qd])   # theta0 = q0 + g / K
 
     def step(self, inputs: Sequence[float], h: float) -> None:
         from .dynamics import advance
