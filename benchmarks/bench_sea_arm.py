@@ -6,6 +6,10 @@ Both do the same work per step: set the 9 inputs (they change every step), advan
 the 15 outputs. ``sea_arm_fmu_overhead`` = FMU / direct - 1 (wall clock);
 ``sea_arm_realtime_factor`` = 1 ms / FMU wall time per step (target >= 10x);
 ``..._cpu`` figures use the process CPU time (the plant's own cost on a shared machine).
+The native FMU ``sea_arm_plant_native`` (the reduced model in C, two-stage SDIRK at 0.5 ms
+sub-steps) is driven the same way in the same blocks: ``sea_arm_native_realtime_factor``
+(wall), ``..._cpu``, ``sea_arm_native_speedup`` over the pythonfmu FMU, and ``..._c``, the
+FMU stepped by a plain-C importer (fmus/c/fmi2_drive.c), its own cost without Python.
 
     python benchmarks/bench_sea_arm.py [--steps 2000] [--repeats 7]
 """
@@ -15,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import sys
 import tempfile
 from pathlib import Path
@@ -41,25 +46,45 @@ def main() -> None:
 
     import fmpy
 
-    from fmus import registry
+    from fmus import c_drive, registry
     from plant.sea_arm.stepper import SeaArmStepper
 
     fmu = str(registry.builtin_path("sea_arm_plant"))
+    native = str(registry.builtin_path("sea_arm_plant_native"))
     with tempfile.TemporaryDirectory(prefix="bench_sea_arm_") as tmp:
         unzip = fmpy.extract(fmu, os.path.join(tmp, "fmu"))
-        paths = {"fmu": FMUPath(fmu, unzip, "plant", {}), "direct": DirectPath(SeaArmStepper())}
+        paths = {"fmu": FMUPath(fmu, unzip, "plant", {}), "direct": DirectPath(SeaArmStepper()),
+                 "native": FMUPath(native, fmpy.extract(native, os.path.join(tmp, "nat")),
+                                   "native", {})}
         try:
             res = measure(paths, row, args.steps, args.repeats)
         finally:
             for p in paths.values():
                 p.close()
+        exe = c_drive.compile_drive(Path(tmp))
+        copy = Path(tmp) / "sea_arm_plant_native.fmu"
+        copy.write_bytes(Path(native).read_bytes())
+        md = fmpy.read_model_description(native)
+        ins = [v.name for v in md.modelVariables if v.causality == "input"]
+        outs = [v.name for v in md.modelVariables if v.causality == "output"]
+        rows = [row(k) for k in range(10 * args.steps)]
+        c_cpu = 1e-6 * statistics.median(
+            c_drive.drive(exe, copy, ins, outs, H, len(rows), rows).cpu_us_per_step
+            for _ in range(args.repeats))
     (fmu_wall, fmu_cpu), (dir_wall, _) = res["fmu"], res["direct"]
+    nat_wall, nat_cpu = res["native"]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"BENCH sea_arm_direct_step {dir_wall * 1e6:.1f} us")
     print(f"BENCH sea_arm_fmu_step {fmu_wall * 1e6:.1f} us")
     print(f"BENCH sea_arm_realtime_factor {H / fmu_wall:.1f} x")
     print(f"BENCH sea_arm_realtime_factor_cpu {H / fmu_cpu:.1f} x")
     print(f"BENCH sea_arm_fmu_overhead {100 * (fmu_wall / dir_wall - 1):.1f} %")
+    print(f"BENCH sea_arm_native_fmu_step {nat_wall * 1e6:.1f} us")
+    print(f"BENCH sea_arm_native_fmu_step_c {c_cpu * 1e6:.2f} us")
+    print(f"BENCH sea_arm_native_speedup {fmu_wall / nat_wall:.1f} x")
+    print(f"BENCH sea_arm_native_realtime_factor_cpu {H / nat_cpu:.0f} x")
+    print(f"BENCH sea_arm_native_realtime_factor_c {H / c_cpu:.0f} x")
+    print(f"BENCH sea_arm_native_realtime_factor {H / nat_wall:.0f} x")
 
 
 if __name__ == "__main__":

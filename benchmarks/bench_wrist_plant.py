@@ -9,6 +9,7 @@ between the two so that machine load affects both alike; per path the median tim
 over the blocks is used.
 
     python benchmarks/bench_wrist_plant.py [--steps 2000] [--repeats 7] [--no-fast] [--no-floor]
+                                           [--native-only]
 
 Figures: ``wrist_fmu_overhead`` = FMU / direct - 1, wall clock (target <= 20 %), and
 ``wrist_realtime_factor`` = 1 ms / FMU wall time per step (target >= 15x).
@@ -27,6 +28,16 @@ average is printed with the figures). Configurations (suffix of the figure names
 ``EXUDYN_MODULE=fast`` (Exudyn's module without range checks, chosen before exudyn is imported;
 not the default). ``wrist_pythonfmu_floor_step`` is the same three FMI calls on a pythonfmu FMU
 whose slave does nothing: the least any pythonfmu plant costs per step on this machine.
+
+The native FMU ``wrist_plant_native`` (the reduced model in C, RK4 at 1 ms) is driven the same
+way, interleaved with the pythonfmu FMU: ``wrist_native_realtime_factor`` = 1 ms / its wall
+time per step (target >= 500x), ``..._cpu`` with CPU time, ``wrist_native_speedup`` = the
+pythonfmu FMU's time over the native one's (same run). Through Python each step is three
+ctypes calls whose own cost (a few us) is most of it; ``wrist_native_realtime_factor_c`` is
+the same FMU stepped by a plain-C importer (fmus/c/fmi2_drive.c: set the 8 inputs, doStep,
+get the 9 outputs), which is what the FMU itself costs; ``wrist_native_io_floor_step_cpu`` is
+the Python loop's set and get alone (no doStep), the floor under the Python-driven figure.
+``--native-only`` skips the Exudyn configurations.
 """
 
 from __future__ import annotations
@@ -231,6 +242,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--no-fast", action="store_true", help="skip the EXUDYN_MODULE=fast run")
     ap.add_argument("--no-floor", action="store_true", help="skip the pythonfmu floor")
+    ap.add_argument("--native-only", action="store_true",
+                    help="only the native FMU against the pythonfmu one")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -240,6 +253,10 @@ def main() -> None:
 
     path = str(registry.builtin_path("wrist_plant"))
     unzip = extract(path)
+    native = native_figures(path, unzip, args.steps, args.repeats)
+    if args.native_only:
+        print_native(native)
+        return
     if args.child:          # the EXUDYN_MODULE=fast run: default configuration only
         print_bench(run_configs(path, unzip, args.steps, args.repeats, [""]), "_exudyn_fast")
         return
@@ -266,6 +283,58 @@ def main() -> None:
         print(f"BENCH wrist_pythonfmu_floor_step {floor['floor'] * 1e6:.1f} us")
     if child is not None and child.returncode == 0:
         print("\n".join(line for line in child.stdout.splitlines() if line.startswith("BENCH")))
+    print_native(native)
+
+
+class IOFloorPath(FMUPath):
+    """The set and get calls of a step without the doStep: what Python and ctypes cost per
+    step before the FMU computes anything."""
+
+    def run(self, rows: list[list[float]]) -> float:
+        set_, get_, c = self.set_, self.get_, self.fmu.component
+        vin, vout, bin_, bout = self.vin, self.vout, self.bin, self.bout
+        t0 = time.perf_counter()
+        for row in rows:
+            bin_[:] = row
+            set_(c, vin, 8, bin_)
+            get_(c, vout, 9, bout)
+        return (time.perf_counter() - t0) / len(rows)
+
+
+def native_figures(path: str, unzip: str, steps: int, repeats: int) -> dict[str, float]:
+    """The native FMU against the pythonfmu one (interleaved blocks, raw FMI calls), and from
+    the plain-C importer; seconds per step."""
+    from fmpy import extract
+
+    from fmus import c_drive, registry
+
+    native = str(registry.builtin_path("wrist_plant_native"))
+    paths = {"native": FMUPath(native, extract(native), "native", {}),
+             "io": IOFloorPath(native, extract(native), "io", {}),
+             "fmu": FMUPath(path, unzip, "pythonfmu", {})}
+    out = measure(paths, True, steps, repeats)
+    rows = [input_row(k, True) for k in range(50 * steps)]
+    with tempfile.TemporaryDirectory(prefix="exocosim_drive_") as tmp:
+        exe = c_drive.compile_drive(Path(tmp))
+        copy = Path(tmp) / "wrist_plant_native.fmu"
+        copy.write_bytes(Path(native).read_bytes())
+        c_cpu = statistics.median(
+            c_drive.drive(exe, copy, INPUTS, OUTPUTS, H, len(rows), rows).cpu_us_per_step
+            for _ in range(repeats))
+    return {**out, "c_cpu": 1e-6 * c_cpu}
+
+
+def print_native(r: dict[str, float]) -> None:
+    print(f"native: FMU {r['native'] * 1e6:.2f} us/step wall ({r['native_cpu'] * 1e6:.2f} CPU) "
+          f"through fmpy's raw calls, {r['c_cpu'] * 1e6:.3f} us/step CPU from C; pythonfmu "
+          f"{r['fmu'] * 1e6:.1f} us/step wall")
+    print(f"BENCH wrist_native_fmu_step {r['native'] * 1e6:.2f} us")
+    print(f"BENCH wrist_native_io_floor_step_cpu {r['io_cpu'] * 1e6:.2f} us")
+    print(f"BENCH wrist_native_fmu_step_c {r['c_cpu'] * 1e6:.3f} us")
+    print(f"BENCH wrist_native_speedup {r['fmu'] / r['native']:.1f} x")
+    print(f"BENCH wrist_native_realtime_factor_cpu {H / r['native_cpu']:.0f} x")
+    print(f"BENCH wrist_native_realtime_factor_c {H / r['c_cpu']:.0f} x")
+    print(f"BENCH wrist_native_realtime_factor {H / r['native']:.0f} x")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,8 @@ from typing import Any
 
 from cosim.errors import BuildError
 from fmus import kernel_c, native_spec, registry, signal_build
-from fmus.kernel_c import Arg, _float
+from fmus.kernel_c import Arg
+from fmus.kernel_c_types import c_float
 from fmus.plant_table import package_files, read_table, structural_values
 
 log = logging.getLogger(__name__)
@@ -64,7 +65,7 @@ def consts_header(fmu: str, constants: dict[str, Any]) -> str:
     if enums:
         lines += ["enum {", *[f"    {k} = {int(v)}," for k, v in enums.items()], "};", ""]
     for name, (ctype, values) in constants["arrays"].items():
-        text = ", ".join(_float(float(x)) if ctype == "double" else str(int(x)) for x in values)
+        text = ", ".join(c_float(float(x)) if ctype == "double" else str(int(x)) for x in values)
         lines += [f"#define {name}_LEN {len(values)}",
                   f"static const {ctype} {name}[{len(values)}] = {{{text}}};", ""]
     return "\n".join([*lines, "#endif", ""])

@@ -178,7 +178,7 @@ def _link_residual(jp, v_s, k_s, d_s, a, base, v, u, M, nl, res, jac, n):
     norm = 0.0
     for i in range(n):
         k, ds, bb = jp[i, JP_K], jp[i, JP_DS], jp[i, JP_B]
-        qb, vb, thb, wb = base[i], base[n + i], base[2 * n + i], base[3 * n + i]
+        qb, thb, wb = base[i], base[2 * n + i], base[3 * n + i]
         s = a * a * k + a * ds
         beta = bb + s
         gap = thb - qb
@@ -217,7 +217,7 @@ def _stage(chain_axis, transform, offset, base_offset, mass, com, inertia, gravi
         smooth_terms(chain_axis, transform, offset, base_offset, mass, com, inertia, gravity,
                      y, tau, M, nl, rest)
         converged = False
-        for it in range(NEWTON_MAX):
+        for _it in range(NEWTON_MAX):
             norm = _link_residual(jp, v_s, k_s, d_s, a, base, v, u, M, nl, res, jac, n)
             for i in range(n):
                 dv[i] = -res[i]
@@ -233,7 +233,7 @@ def _stage(chain_axis, transform, offset, base_offset, mass, com, inertia, gravi
                 converged = True
                 break
             lam = 1.0                                  # backtracking on |res|^2
-            for back in range(30):
+            for _back in range(30):
                 for i in range(n):
                     trial[i] = v[i] + lam * dv[i]
                 if _link_residual(jp, v_s, k_s, d_s, a, base, trial, u, M, nl, res, jac,
@@ -253,7 +253,7 @@ def _stage(chain_axis, transform, offset, base_offset, mass, com, inertia, gravi
             y[n + i] = v[i]
             y[2 * n + i] = thb + a * w
             y[3 * n + i] = w
-        if it == 0 and outer > 0:
+        if _it == 0 and outer > 0:
             break                     # fresh smooth terms moved v by less than the tolerance
     return 0
 
@@ -309,14 +309,14 @@ def advance(axis, transform, offset, base, mass, com, inertia, gravity, jp, v_s,
     if bad:
         return bad
     dt = h / n_sub
-    for j in range(n_sub):
+    for _j in range(n_sub):
         for i in range(m):
             start[i] = x[i]
             start_slope[i] = slope[i]
         pieces = 1
-        for split in range(MAX_SPLITS + 1):
+        for _split in range(MAX_SPLITS + 1):
             bad = 0
-            for p in range(pieces):
+            for _p in range(pieces):
                 bad = sdirk_step(axis, transform, offset, base, mass, com, inertia, gravity,
                                  jp, v_s, k_s, d_s, x, slope, u, tau, dt / pieces, tol,
                                  outer_max, rest)

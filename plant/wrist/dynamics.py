@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, types
 
-from .kernels import _gravity, _h, kinematics
+from .kernels import _h, head_terms, kinematics, kinematics_and_gravity
 
 _f8 = types.float64
 _a1 = types.float64[::1]
@@ -32,18 +32,11 @@ N_TERMS = 14
 def terms(cs, q0, q1, qd0, qd1, out):
     """out (14,) = M, C(q, qd), h(q, qd) and J_ue (Eq. (1), (2)); WristModel.M, C, h, J_ue."""
     kin = np.empty(16)
-    bad = kinematics(cs, q0, q1, kin)
+    g = np.empty(12)
+    bad = kinematics_and_gravity(cs, q0, q1, kin, g)
     if bad:
         return bad
-    g = np.empty(12)
-    _gravity(cs, kin, q1, g)
-    d11, d12, d22 = kin[13], kin[14], kin[15]
-    mq1 = d12 * qd0 + d22 * qd1
-    out[0], out[1], out[2], out[3] = kin[10], kin[11], kin[11], kin[12]
-    out[4], out[5] = 0.5 * d11 * qd0, 0.5 * (d12 * qd0 - mq1)
-    out[6], out[7] = 0.5 * (d12 * qd0 + mq1), 0.5 * d22 * qd0
-    out[8], out[9] = _h(cs, kin, g, q0, q1, qd0, qd1)
-    out[10], out[11], out[12], out[13] = kin[6], 1.0, kin[7], 1.0
+    head_terms(cs, kin, g, q0, q1, qd0, qd1, out)
     return 0
 
 
@@ -52,11 +45,10 @@ def acceleration(cs, q0, q1, qd0, qd1, tq0, tq1, te0, te1, out):
     """out (2,) = qdd of Eq. (1) for generalized torques (tq0, tq1) and actuator torques
     (te0, te1); WristModel.forward_dynamics."""
     kin = np.empty(16)
-    bad = kinematics(cs, q0, q1, kin)
+    g = np.empty(12)
+    bad = kinematics_and_gravity(cs, q0, q1, kin, g)
     if bad:
         return bad
-    g = np.empty(12)
-    _gravity(cs, kin, q1, g)
     m11, m12, m22 = kin[10], kin[11], kin[12]
     d11, d12, d22 = kin[13], kin[14], kin[15]
     mq1 = d12 * qd0 + d22 * qd1
@@ -92,7 +84,7 @@ def advance(cs, x, tq0, tq1, te0, te1, h, n_sub):
     says why RK4). Returns 0, or the loop that could not close."""
     a = np.empty(2)
     dt = h / n_sub
-    for j in range(n_sub):
+    for _j in range(n_sub):
         q0, q1, v0, v1 = x[0], x[1], x[2], x[3]
         bad = acceleration(cs, q0, q1, v0, v1, tq0, tq1, te0, te1, a)
         if bad:

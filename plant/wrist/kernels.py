@@ -276,16 +276,21 @@ def regressor(cs, q0, q1, qd0, qd1, z0, z1, a0, a1, out):
     return 0
 
 
-@njit(types.int64(_a1, _f8, _f8, _f8, _f8, _i1, _a1), cache=True)
-def control_terms(cs, q0, q1, qd0, qd1, rows, out):
-    """M, C, h, J_ue and the linear parts of the regressor rows ``rows`` at (q, qd), in the
-    layout of the module docstring."""
-    kin = np.empty(16)
+@njit(cache=True)
+def kinematics_and_gravity(cs, q0, q1, kin, g):
+    """kin (16,) of :func:`kinematics` and g (12,) of the gravity terms at q; returns 0 or the
+    loop that cannot close."""
     bad = kinematics(cs, q0, q1, kin)
     if bad:
         return bad
-    g = np.empty(12)
     _gravity(cs, kin, q1, g)
+    return 0
+
+
+@njit(cache=True)
+def head_terms(cs, kin, g, q0, q1, qd0, qd1, out):
+    """out[0:14] = M, C(q, qd), h(q, qd), J_ue (the head of :func:`control_terms`' layout)
+    from kin and g of :func:`kinematics_and_gravity`."""
     d11, d12, d22 = kin[13], kin[14], kin[15]
     mq1 = d12 * qd0 + d22 * qd1
     out[0], out[1], out[2], out[3] = kin[10], kin[11], kin[11], kin[12]
@@ -293,6 +298,18 @@ def control_terms(cs, q0, q1, qd0, qd1, rows, out):
     out[6], out[7] = 0.5 * (d12 * qd0 + mq1), 0.5 * d22 * qd0
     out[8], out[9] = _h(cs, kin, g, q0, q1, qd0, qd1)
     out[10], out[11], out[12], out[13] = kin[6], 1.0, kin[7], 1.0
+
+
+@njit(types.int64(_a1, _f8, _f8, _f8, _f8, _i1, _a1), cache=True)
+def control_terms(cs, q0, q1, qd0, qd1, rows, out):
+    """M, C, h, J_ue and the linear parts of the regressor rows ``rows`` at (q, qd), in the
+    layout of the module docstring."""
+    kin = np.empty(16)
+    g = np.empty(12)
+    bad = kinematics_and_gravity(cs, q0, q1, kin, g)
+    if bad:
+        return bad
+    head_terms(cs, kin, g, q0, q1, qd0, qd1, out)
     p0, p1, v0, v1 = _stops(cs, q0, q1, qd0, qd1)
     mb, db = np.empty(3), np.empty(3)
     d = cs[0]

@@ -82,7 +82,7 @@ def test_wrist_actuator_angles_and_one_rk4_step_in_c(wrist_c):
         np.testing.assert_allclose(out[2:], ref.J_ue(q) @ qd, rtol=1e-12, atol=1e-14)
         tq, te, h = rng.normal(0, 0.3, 2), rng.normal(0, 0.5, 2), 1e-3
 
-        def f(x):
+        def f(x, tq=tq, te=te):
             return np.concatenate([x[2:], ref.forward_dynamics(x[:2], x[2:], tq, te)])
 
         x0 = np.concatenate([q, qd])
