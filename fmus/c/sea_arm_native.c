@@ -20,9 +20,12 @@
  * because that stiffness sits in the strongly nonlinear tanh(qd / 0.005), where a once-
  * linearized (Rosenbrock) step lost accuracy and diverged at 1 ms; L-stable so the stiff
  * friction transient is damped within a step instead of ringing; the fast SEA mode (65-160
- * rad/s) is resolved by the default 0.5 ms sub-steps, where the second-order error is about
- * 1e-6 rad after 0.5 s of a hard test (no spring damping, white-noise wearer torque; 3e-7 at
- * 0.25 ms, 5e-6 at 1 ms: tests/plant/sea_arm/test_native_dynamics.py fits the order).
+ * rad/s) is resolved by the default 0.5 ms sub-steps, where the second-order error is 1.4e-6
+ * rad after 0.5 s of a hard test (no spring damping, white-noise wearer torque, against scipy's
+ * Radau at rtol 1e-10; 3.4e-7 at 0.25 ms, 5.3e-6 at 1 ms) and 1.0e-6 rad over 3 s of smooth
+ * torques that make J1, J2 slide and J4 stick, where the Exudyn arm (generalized-alpha) is
+ * 2.2e-6 rad off at 0.5 ms and its Richardson extrapolation agrees with this FMU to 7e-8 rad
+ * (tests/fmus/test_sea_arm_native_fmu.py, which also fits the order).
  *
  * This file holds the FMU side: parameters, initial state (the rotors start with the springs
  * holding the arm's weight, theta0 = q0 + K^-1 g(q0), as the Exudyn stepper does), inputs

@@ -18,12 +18,14 @@
  *     ~ 80 rad/s with 67 1/s of damping; at the default 1 ms sub-step |lambda| h <= 0.1, far
  *     inside RK4's stability interval (2.8), so no implicit solve (and no Newton iteration) is
  *     needed;
- *   - fourth order makes 1 ms sub-steps accurate to the Exudyn reference's level: over the 10
- *     s of paper A's Fig. 3 torque history the angles stay within 2e-6 rad of the Exudyn plant
- *     run at 0.05 ms internal steps (tests/fmus/test_wrist_native_fmu.py), while a
- *     second-order method at 1 ms is 1e-5 rad off after 2 s (the Exudyn plant's own figure);
- *   - its cost is fixed: four evaluations of the closed forms per sub-step (about 0.25 us
- *     each), which is what makes the FMU fast;
+ *   - fourth order makes the default 1 ms sub-step far more accurate than needed: over the
+ *     10 s of paper A's Fig. 3 torque history RK4 at 1 ms is 7e-11 rad from itself at 0.25 ms,
+ *     and the Exudyn plant at 0.1 ms internal steps is 2.4e-8 rad from it (6e-9 at 0.05 ms:
+ *     the Exudyn reference's own second-order error; tests/fmus/test_wrist_native_fmu.py),
+ *     while a second-order method at 1 ms is 1.4e-5 rad off after 2 s (the Exudyn plant's own
+ *     figure at 1 ms); the fitted order is 4 (same test file);
+ *   - its cost is fixed: four evaluations of the closed forms per sub-step (about 0.18 us
+ *     each, 0.9 us per 1 ms step with the FMI calls, from a C importer);
  *   - the one non-smooth term, a stop's spring-damper switching on at a range-of-motion limit,
  *     costs the order only in the sub-step that crosses the limit (a local error O(h^2) once
  *     per crossing; smaller max_step_s sharpens it).

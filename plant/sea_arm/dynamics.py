@@ -18,17 +18,18 @@ accurate, of order 2 (Alexander 1977; gamma = 1 - sqrt(2)/2), at sub-steps of at
 
 * the regularized friction is stiff: J4's Coulomb level over v_s is 6.136 / 0.005 = 1227
   N.m.s/rad against link inertias of 0.05-0.6 kg.m2, eigenvalues of M^-1 df/dqd up to about
-  2.5e4 1/s, so explicit RK4 would need sub-steps below 0.11 ms just to stay stable (it blows up
-  at 0.125 ms in the tests);
+  2.5e4 1/s, so explicit RK4 would need sub-steps below 0.11 ms just to stay stable (in the
+  prototype it was 6e-4 rad off at 0.125 ms and converged only at 0.03 ms, 130 evaluations
+  of the chain terms per millisecond against about 9 here);
 * the stiffness sits in a strong nonlinearity (tanh over +-0.005 rad/s): a linearly implicit
   (Rosenbrock/W) method, which linearizes once per step, lost accuracy and at 1 ms diverged in
   the prototype; each stage is therefore solved to convergence by Newton's method;
 * L-stability damps the stiff friction transient in one step instead of letting it ring (the
   trapezoidal rule and implicit midpoint are only A-stable), and stiff accuracy (the last
   stage is the step's result) keeps that on the stuck joints; the fast SEA mode,
-  sqrt(K (1/B + 1/M_eff)) = 65-160 rad/s, is resolved by the sub-steps (omega h = 0.04 at the
-  default 0.25 ms), where the method's error is second order (the convergence test fits the
-  slope);
+  sqrt(K (1/B + 1/M_eff)) = 65-160 rad/s, is resolved by the sub-steps (omega h = 0.08 at the
+  default 0.5 ms), where the method's error is second order (tests/fmus/
+  test_sea_arm_native_fmu.py fits the slope and compares with scipy's Radau and Exudyn);
 * each stage's Newton system is small: with q = q_b + a v and theta, thetad eliminated
   (linear, per joint), it is n equations in the link velocities v with the matrix
   M + diag(s B / beta + a^2 df/dq + a df/dqd), s = a^2 K + a d_s, beta = B + s, a = gamma h,

@@ -254,3 +254,10 @@ def test_a_non_finite_input_is_refused_with_its_name(native, open_fmu):
 def test_an_unlocked_j0_is_refused_at_build():
     with pytest.raises(SeaArmParameterError, match="j0_locked"):
         arm_native.constants(SeaArmParams(j0_locked=False))
+
+
+def test_passes_the_arm_contract(native):
+    from cosim.contract import check_plant
+
+    report = check_plant(native(), "arm", {}, sizes={"n": 3})
+    assert report.passed, report.render()

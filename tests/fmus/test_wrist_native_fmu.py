@@ -277,3 +277,11 @@ def test_matches_the_exudyn_wrist_over_the_fig3_torque_history(native, open_fmu)
     err = np.abs(q_fmu - q_ex).max()
     assert err < 1e-5
     assert err < 1e-7                                       # the level measured (see above)
+
+
+def test_passes_the_wrist_contract(native):
+    """check-plant's contract check (ports, units, signs, a short step response)."""
+    from cosim.contract import check_plant
+
+    report = check_plant(native(), "wrist", {})
+    assert report.passed, report.render()
