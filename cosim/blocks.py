@@ -20,7 +20,7 @@ import numpy as np
 from .block import Block, BlockParams, Port, PortSpec
 from .classpath import ClassPathError, resolve_class
 from .errors import BlockError, ScenarioError
-from .fmu import Variable
+from .fmu_info import Variable
 
 if TYPE_CHECKING:
     from .plan import ComponentPlan
@@ -111,6 +111,9 @@ class BlockComponent:
         if unknown:
             raise ValueError(f"block '{self.name}' has no input {', '.join(unknown)}")
         return list(self.input_names)
+
+    def select_outputs(self, names: list[str]) -> None:
+        """A block computes all its outputs in its step; nothing to select."""
 
     def bind_outputs(self, view: np.ndarray) -> None:
         view[:] = self.y

@@ -1,7 +1,9 @@
-"""``exocosim`` command line: run, validate, inspect, build-fmus. Thin: handlers call library
-functions and turn exceptions into messages and exit codes.
+"""``exocosim`` command line: run, validate, inspect, check-plant, export-ssp, build-fmus.
+Thin: handlers call library functions and turn exceptions into messages and exit codes. A
+scenario argument may be a YAML file or an SSP archive (``.ssp``).
 
-Exit codes: 0 success; 1 the run stopped early (FMU or block error; results kept); 2 bad
+Exit codes: 0 success (also when an FMU asked to stop: the run is complete up to there); 1 the
+run stopped early or a component failed while starting (FMU or block error); 2 bad
 input (scenario, FMU file, arguments); 130 interrupted by Ctrl-C (results kept).
 """
 
@@ -55,10 +57,17 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("fmu", help="path to a .fmu or a built-in FMU name")
     c.add_argument("--contract", default="wrist",
                    help="contract name, a file in plant/contracts/ (default: wrist; also arm)")
-    c.add_argument("--map", action="append", default=[], metavar="CONTRACT=FMU_NAME",
-                   help="the FMU's name for a contract port (repeatable)")
+    c.add_argument("--map", action="append", default=[], metavar="PORT=NAME[,NAME...]",
+                   help="the FMU's name for a contract port, or its scalars for a vector "
+                   "port (q=-ulnar_deg,flexion_deg; a leading - flips the sign); repeatable")
     c.add_argument("--size", action="append", default=[], metavar="NAME=N",
                    help="a named size of the contract, e.g. n=5 active joints (repeatable)")
+
+    e = sub.add_parser("export-ssp", help="write a scenario's FMU system as an SSP archive")
+    e.add_argument("scenario", type=Path)
+    e.add_argument("out", type=Path, help="the .ssp file to write")
+    e.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="COMP.PARAM=VALUE")
 
     k = sub.add_parser("compare", help="the metrics of several run folders side by side")
     k.add_argument("runs", nargs="+", type=Path)
@@ -76,8 +85,13 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    from .errors import BlockError, FMUError
+
     try:
         return _COMMANDS[args.command](args)
+    except (FMUError, BlockError) as exc:  # the scenario was fine; a component failed
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except ExocosimError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -109,6 +123,8 @@ def _run(args: argparse.Namespace) -> int:
     report = out.folder / "report.md"
     if report.exists():
         print(f"report:  {report}")
+    if res.reason:
+        print(f"stopped early: {res.reason} (the run is complete up to there)")
     if res.complete:
         return 0
     print(f"error: run incomplete, stopped at t = {res.stopped_at:g} s: {res.error}",
@@ -143,18 +159,31 @@ def _fmu_arg(text: str) -> Path:
 
 
 def _inspect(args: argparse.Namespace) -> int:
+    from .errors import FMUFileError
     from .fmu import FMUInfo
 
     info = FMUInfo.read(_fmu_arg(args.fmu))
     print(f"{info.model_name}  FMI {info.fmi_version}  ({info.generation_tool})")
     if info.description:
         print(info.description)
-    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<8} {'unit':<10} start")
-    order = {"input": 0, "output": 1, "parameter": 2}
-    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 3), v.vr,
+    names = {"cs": "co-simulation", "me": "model exchange"}
+    print(f"interfaces: {', '.join(names[k] for k in info.identifiers)}; binaries: "
+          f"{', '.join(info.platforms) or 'none'}{'; C sources' if info.has_sources else ''}")
+    for kind in info.identifiers:
+        try:
+            info.check_runnable(kind)
+        except FMUFileError as exc:
+            print(f"cannot run here: {exc}")
+            break
+    print(f"{'name':<28} {'causality':<12} {'variability':<12} {'type':<11} {'unit':<10} start")
+    order = {"input": 0, "output": 1, "structuralParameter": 2, "parameter": 3}
+    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 4), v.vr,
                                                             v.index)):
-        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<8} "
+        print(f"{v.name:<28} {v.causality:<12} {v.variability:<12} {v.type:<11} "
               f"{v.unit or '':<10} {'' if v.start is None else v.start}")
+    for name, (shape, dims) in info.array_shapes.items():
+        print(f"array {name}[{','.join(dims)}] = {'x'.join(map(str, shape))} elements "
+              f"{name}[{','.join('1' for _ in shape)}]..{name}[{','.join(map(str, shape))}]")
     return 0
 
 
@@ -182,10 +211,12 @@ def _check_plant(args: argparse.Namespace) -> int:
     mapping, sizes = {}, {}
     for item in args.map:
         key, sep, val = item.partition("=")
-        if not sep:
-            print(f"error: --map expects CONTRACT=FMU_NAME, found {item!r}", file=sys.stderr)
+        names = [v.strip() for v in val.split(",")]
+        if not sep or not key.strip() or not all(names):
+            print(f"error: --map expects PORT=NAME or PORT=NAME,NAME,..., found {item!r}",
+                  file=sys.stderr)
             return 2
-        mapping[key] = val
+        mapping[key.strip()] = names if len(names) > 1 else names[0]
     for item in args.size:
         key, sep, val = item.partition("=")
         if not sep or not val.isdigit():
@@ -196,6 +227,18 @@ def _check_plant(args: argparse.Namespace) -> int:
     report = check_plant(_fmu_arg(args.fmu), args.contract, mapping, sizes=sizes)
     print(report.render())
     return 0 if report.passed else 1
+
+
+def _export_ssp(args: argparse.Namespace) -> int:
+    from .api import plan_scenario
+    from .ssp_export import export_ssp
+
+    rep = export_ssp(plan_scenario(args.scenario, list(args.overrides)), args.out)
+    print(f"{rep.path}: {len(rep.components)} FMU components ({', '.join(rep.components)}), "
+          f"{rep.connections} connections, files: {', '.join(rep.fmus)}")
+    for note in rep.notes:
+        print(f"note: {note}")
+    return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -235,7 +278,7 @@ def _build_fmus(args: argparse.Namespace) -> int:
 
 
 _COMMANDS = {"run": _run, "validate": _validate, "inspect": _inspect, "sweep": _sweep,
-             "check-plant": _check_plant, "compare": _compare,
+             "check-plant": _check_plant, "export-ssp": _export_ssp, "compare": _compare,
              "build-fmus": _build_fmus}
 
 if __name__ == "__main__":

@@ -8,7 +8,8 @@ each with file, line and field, before anything runs (:class:`~cosim.errors.Scen
 Include and override rules (documented for users in the README):
 
 * ``include: base.yaml`` (or a list) loads those files first, relative to the including file;
-  the including file's keys are merged on top. Mappings merge key by key, recursively; lists
+  the including file's keys are merged on top. An included (or run) ``.ssp`` archive is read
+  as scenario data by cosim/ssp_import.py. Mappings merge key by key, recursively; lists
   and scalars replace, ``null`` deletes a key (JSON merge patch, RFC 7386). So a figure
   variant states only what differs, usually a few parameters. ``remove_connections`` and
   ``add_connections`` in an including file edit the included connection list instead of
@@ -54,6 +55,21 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
 
+class MapElement(_Strict):
+    """One entry of a component's ``map:`` in mapping form: the FMU's variable(s) and a gain
+    (``{name: extension_deg, gain: -1}``); a name alone may be written ``-extension_deg``."""
+
+    name: str | list[str] = Field(description="the FMU's variable, a vector's base name, or "
+                                  "a list of scalars")
+    gain: float = Field(1.0, description="multiplies the value as it passes (after the unit "
+                        "conversion); -1 flips a sign")
+
+
+#: what a contract port maps to: a name (``-name`` flips the sign), a list of names or
+#: mapping-form elements (a vector port onto scalars, element-wise), or one mapping-form entry
+MapEntry = str | MapElement | list[str | MapElement]
+
+
 class ComponentSpec(_Strict):
     """One component: exactly one of ``fmu`` (built-in name or path) and ``block``."""
 
@@ -66,6 +82,17 @@ class ComponentSpec(_Strict):
     parameters: dict[str, Any] = Field(default_factory=dict)
     seed: int | None = Field(None, description="overrides the seed derived from the scenario")
     logging: bool = Field(False, description="switch on the FMU's debug logging")
+    contract: str | None = Field(None, description="the plant contract (plant/contracts/) "
+                                 "whose ports the component shows; default: the one its "
+                                 "built-in FMU follows")
+    map: dict[str, MapEntry] | None = Field(None, description="contract port -> the FMU's "
+                                            "variables (cosim/mapping.py)")
+    interface: Literal["auto", "co-simulation", "model-exchange"] = Field(
+        "auto", description="which interface of the FMU runs; auto: co-simulation if the FMU "
+        "has it, else model exchange")
+    tolerance: float | None = Field(None, gt=0, lt=1, description="model exchange: relative "
+                                    "tolerance of the integrator (default: the FMU's default "
+                                    "experiment, else 1e-6)")
 
     @model_validator(mode="after")
     def _one_kind(self) -> ComponentSpec:
@@ -83,6 +110,8 @@ class ConnectionSpec(_Strict):
     gain: float = 1.0
     offset: float = 0.0
     units: Literal["convert", "ignore"] = "convert"
+    #: add this source to whatever else drives the input (instead of being its only driver)
+    sum: bool = False
 
 
 def _connection(v: Any) -> Any:
@@ -263,6 +292,10 @@ def _read_with_includes(path: Path, stack: tuple[Path, ...] = ()) -> tuple[dict,
     if path in stack:
         chain = " -> ".join(str(p) for p in stack + (path,))
         raise ScenarioError(Problem(str(path), None, "include", f"include cycle: {chain}"))
+    if path.suffix.lower() in (".ssp", ".ssd"):   # an SSP system as scenario data
+        from .ssp_import import read_ssp
+
+        return read_ssp(path)
     data, where = _read_yaml(path)
     if not isinstance(data, dict):
         raise ScenarioError(Problem(str(path), 1, "", "a scenario must be a mapping of fields"))
