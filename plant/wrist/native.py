@@ -24,7 +24,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .kernels import CONSTS
 from .params import WristParams
 from .reduced import PARAMETER_NAMES, WristModel
 
@@ -86,6 +85,8 @@ def constants(params: WristParams | None = None, **structural: int) -> dict[str,
     of every entry, named as the kernels name them (``CS_gx``, ``CS_P_stop_k``)."""
     if structural:
         raise ValueError(f"{FMU_NAME}: no structural parameters, found {sorted(structural)}")
+    from .kernels import CONSTS  # numba compiles the kernels on import: only when building
+
     cs = consts(params)
     index = {f"CS_{name}": i for i, name in enumerate(CONSTS)}
     index.update({f"CS_P_{name}": len(CONSTS) + i for i, name in enumerate(PARAMETER_NAMES)})
