@@ -1,5 +1,6 @@
-"""``exocosim`` command line: run, validate, inspect, build-fmus. Thin: handlers call library
-functions and turn exceptions into messages and exit codes.
+"""``exocosim`` command line: run, validate, inspect, check-plant, export-ssp, build-fmus.
+Thin: handlers call library functions and turn exceptions into messages and exit codes. A
+scenario argument may be a YAML file or an SSP archive (``.ssp``).
 
 Exit codes: 0 success (also when an FMU asked to stop: the run is complete up to there); 1 the
 run stopped early or a component failed while starting (FMU or block error, NaN, timeout, a
@@ -61,10 +62,17 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("fmu", help="path to a .fmu or a built-in FMU name")
     c.add_argument("--contract", default="wrist",
                    help="contract name, a file in plant/contracts/ (default: wrist; also arm)")
-    c.add_argument("--map", action="append", default=[], metavar="CONTRACT=FMU_NAME",
-                   help="the FMU's name for a contract port (repeatable)")
+    c.add_argument("--map", action="append", default=[], metavar="PORT=NAME[,NAME...]",
+                   help="the FMU's name for a contract port, or its scalars for a vector "
+                   "port (q=-ulnar_deg,flexion_deg; a leading - flips the sign); repeatable")
     c.add_argument("--size", action="append", default=[], metavar="NAME=N",
                    help="a named size of the contract, e.g. n=5 active joints (repeatable)")
+
+    e = sub.add_parser("export-ssp", help="write a scenario's FMU system as an SSP archive")
+    e.add_argument("scenario", type=Path)
+    e.add_argument("out", type=Path, help="the .ssp file to write")
+    e.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="COMP.PARAM=VALUE")
 
     k = sub.add_parser("compare", help="several run folders side by side (a sweep folder "
                        "stands for its variants): the parameters that differ, then the metrics")
@@ -245,10 +253,12 @@ def _check_plant(args: argparse.Namespace) -> int:
     mapping, sizes = {}, {}
     for item in args.map:
         key, sep, val = item.partition("=")
-        if not sep:
-            print(f"error: --map expects CONTRACT=FMU_NAME, found {item!r}", file=sys.stderr)
+        names = [v.strip() for v in val.split(",")]
+        if not sep or not key.strip() or not all(names):
+            print(f"error: --map expects PORT=NAME or PORT=NAME,NAME,..., found {item!r}",
+                  file=sys.stderr)
             return 2
-        mapping[key] = val
+        mapping[key.strip()] = names if len(names) > 1 else names[0]
     for item in args.size:
         key, sep, val = item.partition("=")
         if not sep or not val.isdigit():
@@ -259,6 +269,18 @@ def _check_plant(args: argparse.Namespace) -> int:
     report = check_plant(_fmu_arg(args.fmu), args.contract, mapping, sizes=sizes)
     print(report.render())
     return 0 if report.passed else 1
+
+
+def _export_ssp(args: argparse.Namespace) -> int:
+    from .api import plan_scenario
+    from .ssp_export import export_ssp
+
+    rep = export_ssp(plan_scenario(args.scenario, list(args.overrides)), args.out)
+    print(f"{rep.path}: {len(rep.components)} FMU components ({', '.join(rep.components)}), "
+          f"{rep.connections} connections, files: {', '.join(rep.fmus)}")
+    for note in rep.notes:
+        print(f"note: {note}")
+    return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -299,7 +321,7 @@ def _build_fmus(args: argparse.Namespace) -> int:
 
 
 _COMMANDS = {"run": _run, "validate": _validate, "inspect": _inspect, "sweep": _sweep,
-             "check-plant": _check_plant, "compare": _compare,
+             "check-plant": _check_plant, "export-ssp": _export_ssp, "compare": _compare,
              "build-fmus": _build_fmus}
 
 if __name__ == "__main__":

@@ -44,6 +44,7 @@ from .component import Component
 from .errors import ComponentError, ExocosimError, Terminated
 from .fmu import FMUComponent
 from .interrupts import Stop
+from .mapped import MappedComponent
 from .me import MEComponent
 from .plan import ComponentPlan, Plan
 from .recorder import Layout, MemorySink, Recorder, Sink, frame
@@ -65,6 +66,7 @@ KINDS: dict[str, Callable[[ComponentPlan], Component]] = {
     "fmu": FMUComponent.from_plan,
     "me": MEComponent.from_plan,
     "block": BlockComponent.from_plan,
+    "mapped": MappedComponent.from_plan,   # any kind seen through a map (cosim/mapping.py)
     "isolated": _isolated,
 }
 

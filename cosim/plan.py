@@ -261,8 +261,13 @@ class _Builder:
             path = ("components", name)
             seed = spec.seed if spec.seed is not None else derive_seed(self.scn.seed, name)
             try:
-                cp = (self._fmu(name, spec, path, i, seed) if spec.fmu is not None
-                      else self._block(name, spec, path, i, seed))
+                if spec.map is not None or spec.contract is not None:
+                    from .mapping import build_mapped  # contract ports onto the FMU's names
+
+                    cp = build_mapped(self, name, spec, path, i, seed)
+                else:
+                    cp = (self._fmu(name, spec, path, i, seed) if spec.fmu is not None
+                          else self._block(name, spec, path, i, seed))
             except ScenarioError as exc:  # from a layer below, not yet located
                 for pr in exc.problems:
                     self.problem(path + (("fmu",) if spec.fmu else ("block",)), pr.message)
@@ -424,7 +429,8 @@ class _Builder:
         field, or (an event's value, ``event_field = (name,)``) at ``path`` with the field
         named in the message."""
         try:
-            return cls.Params(**values)
+            # file parameters are taken relative to the scenario file (cosim.block.file_path)
+            return cls.Params.model_validate(values, context={"base_dir": self.base_dir})
         except ValidationError as exc:
             for loc_path, err in pydantic_errors(exc):
                 msg = err["msg"]
@@ -475,8 +481,12 @@ class _Builder:
         return comp, names
 
     def connections(self, comps: dict[str, ComponentPlan]) -> list[Connection]:
+        """The scalar connections. An input driven by several connections sums them
+        (:class:`cosim.mapping.Sources`: each extra source gets its own input slot)."""
+        from .mapping import Sources
+
         out: list[Connection] = []
-        driven: dict[tuple[str, str], str] = {}
+        sources = Sources(comps, self.scn.components)
         for i, spec in enumerate(self.scn.connections):
             path = ("connections", i)
             src = self.endpoint(spec.src, comps, path, "output")
@@ -503,12 +513,12 @@ class _Builder:
                 if why is not None:
                     self.problem(path, f"cannot connect '{sc}.{sn}' -> '{dc}.{dn}': {why}")
                     break
-                key = (dc, dn)
-                if key in driven:
-                    self.problem(path, f"input '{dc}.{dn}' is already driven by {driven[key]}")
+                slot = sources.add(f"{sc}.{sn}", dc, dn, spec.sum)
+                if isinstance(slot, Problem):
+                    self.problem(path, slot.message)
                     continue
-                driven[key] = f"{sc}.{sn}"
-                out.append(Connection(sc, sn, dc, dn, scale * spec.gain, spec.offset, su, du))
+                out.append(Connection(sc, sn, dc, slot, scale * spec.gain, spec.offset, su, du))
+        sources.apply(comps)
         return out
 
     def order(self, comps: dict[str, ComponentPlan], cons: list[Connection]) -> list[str]:

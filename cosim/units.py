@@ -99,6 +99,16 @@ def seconds(value: object, where: str = "") -> float:
     return float(out)
 
 
+def si(unit: str) -> tuple[str, float]:
+    """The SI spelling of ``unit``'s quantity and the factor to it: ``deg`` -> ``("rad",
+    pi/180)``, ``N.mm`` -> ``("N.m", 1e-3)``. Raises UnitError for an unknown unit."""
+    if unit not in _UNITS:
+        raise UnitError(f"unknown unit '{unit}'; known units: {', '.join(sorted(_UNITS))}")
+    dim, f = _UNITS[unit]
+    name = next(k for k, (d, g) in _UNITS.items() if d == dim and g == 1.0)
+    return name, f
+
+
 def format_bytes(n: float) -> str:
     """``1536`` -> ``'1.5 KiB'``: a byte count for messages."""
     for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
