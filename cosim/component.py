@@ -4,9 +4,11 @@
 FMUs (:class:`cosim.fmu.FMUComponent`), model-exchange FMUs integrated at the component's
 period (:class:`cosim.me.MEComponent`), Python blocks (:class:`cosim.blocks.BlockComponent`),
 any of these seen through a port map (:class:`cosim.mapped.MappedComponent`: contract ports
-onto an FMU's names, summed inputs), and the kinds to come (a component isolated in a child
-process). A new kind implements this protocol and a ``from_plan(cp)`` constructor, and adds
-that constructor to :data:`cosim.master.KINDS` under its ``ComponentPlan.kind``.
+onto an FMU's names, summed inputs), and any of these run in a child process
+(:class:`cosim.isolate.IsolatedComponent`, ``isolate: true``, which forwards every call below
+to the real component in the child). A new kind implements this protocol and a
+``from_plan(cp)`` constructor, and adds that constructor to :data:`cosim.master.KINDS` under
+its ``ComponentPlan.kind``.
 
 Life of a component in a run, in this order:
 

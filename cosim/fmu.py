@@ -25,11 +25,12 @@ FMI 3 arrays are set whole, so the unconnected elements of a connected array kee
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import logging
 import shutil
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -67,6 +68,30 @@ def guard_pythonfmu_exit(dll: Any) -> None:
     fn.restype, fn.argtypes = None, []
     _GUARDED[handle] = fn
     atexit.register(fn)
+
+@contextlib.contextmanager
+def _own_sys_path(pythonfmu: bool) -> Iterator[None]:
+    """A pythonfmu 0.7 FMU puts its resources folder first on ``sys.path`` when instantiated
+    and never takes it off; the folder ships a copy of pythonfmu without its binaries. Left
+    first, later imports found the FMU's copies (a pythonfmu FMU built afterwards in the same
+    process had no binaries) and a folder that closing removes. The installed pythonfmu is
+    imported first, and the FMU's entries go to the end of ``sys.path``, where its own lazy
+    imports still find them."""
+    if not pythonfmu:
+        yield
+        return
+    import sys
+
+    with contextlib.suppress(ImportError):
+        import pythonfmu  # noqa: F401 - the installed one, before the FMU's copy
+    before = list(sys.path)
+    try:
+        yield
+    finally:
+        added = [p for p in sys.path if p not in before]
+        if added:
+            sys.path[:] = [p for p in sys.path if p not in added] + added
+
 
 class FMUInstance:
     """One instance of an FMU in a run (the part every FMU kind shares). Use as a context
@@ -137,8 +162,9 @@ class FMUInstance:
         try:
             # pythonfmu passes finished text as the log format (see fmi2.instantiate)
             extra = {"preformatted": True} if self.pythonfmu else {}
-            self._keep = self.calls.instantiate(self.fmu, self.interface, self._logging_on,
-                                                self._record_log, **extra)
+            with _own_sys_path(self.pythonfmu):
+                self._keep = self.calls.instantiate(self.fmu, self.interface,
+                                                    self._logging_on, self._record_log, **extra)
         except Exception as exc:  # fmpy raises a bare Exception when instantiate returns NULL
             raise FMUError(self.name, "Instantiate", 3, None,
                            self._last_log() or str(exc)) from exc

@@ -7,6 +7,7 @@ from __future__ import annotations
 import logging
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -211,3 +212,19 @@ def test_isolated_errors_are_exocosim_errors():
     from cosim.isolate import IsolatedComponentError
 
     assert issubclass(IsolatedComponentError, ExocosimError)
+
+
+def test_a_pythonfmu_plant_does_not_shadow_the_process_modules(tmp_path):
+    """The plant FMUs ship a copy of pythonfmu in their resources, which pythonfmu puts first
+    on sys.path: afterwards the process imported that copy (without binaries), and a pythonfmu
+    FMU built in the same process had none (found when a test ran the wrist plant before the
+    test FMUs were built). The installed pythonfmu stays, the FMU's folder goes last."""
+    root = Path(__file__).resolve().parents[2]
+    code = ("import sys, exocosim, site; r = exocosim.simulate({'name': 'p', 'duration': 0.002, "
+            "'components': {'plant': {'fmu': 'wrist_plant'}}}); import pythonfmu; "
+            "print(r.complete, pythonfmu.__file__.startswith(tuple(site.getsitepackages())), "
+            "[p for p in sys.path if '/exocosim-' in p] == sys.path[-1:])")
+    r = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["True", "True", "True"]
