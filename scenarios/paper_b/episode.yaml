@@ -29,7 +29,7 @@ components:
       promp_file: data/promp_healthy.npz
       duration_s: 6.0
       start_s: 1.0
-      band_sigma: 2.0                  # the safe region: the ProMP mean +- 2 std
+      band_sigma: 3.0                  # the safe region: the ProMP mean +- 3 std
       # keep the tau_o term of Eq. (9), closed through the wearer (SafeMPCPlanner docstring)
       wearer_stiffness_nm_per_rad: 130.0
   friction:
