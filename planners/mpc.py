@@ -298,8 +298,8 @@ class SafeMPCPlannerParams(MPCSettings):
     s_safe: float = tunable(3.0, description="score bound of the safe region (soft)")
     use_tau_rate: bool = tunable(False, description="add d_s = (ds/dtau)^T tau_o' dt "
                                  "(Eq. (11))")
-    band_sigma: float | None = tunable(2.0, description="the safe region: q_d kept within the "
-                                       "ProMP mean +- band_sigma std (None: no band)")
+    band_sigma: float | None = tunable(None, description="the safe region: q_d kept within "
+                                       "the ProMP mean +- band_sigma std (None: no band)")
     wearer_stiffness_nm_per_rad: Scalars | None = Field(
         None, description="None: Eq. (11) as printed (the tau_o' term of Eq. (9) dropped); a "
         "number (or one per joint): tau_o' kept, closed through a wearer of that stiffness, "
