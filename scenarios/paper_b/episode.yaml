@@ -12,13 +12,15 @@ duration: 8 s
 components:
   human:
     parameters:
-      # the impaired wearer: a stiffer arm (spasticity, assumed) that wants a smaller, shifted
-      # reach, with extra damping (the paper: "additional damping to the impedance model")
+      # the impaired wearer (assumed): a stiffer arm (spasticity) with extra damping (the
+      # paper: "additional damping to the impedance model") that wants a smaller shoulder
+      # reach and cannot straighten the elbow fully (a flexion contracture of 7 deg): the
+      # elbow's range is shifted, not shrunk, so an individualized plan keeps it (F10)
       stiffness_nm_per_rad: [130.0, 130.0, 130.0]
       damping_nms_per_rad: [10.0, 10.0, 6.0]
       impaired: true
-      impaired_scale: [0.85, 0.8, 0.8]
-      impaired_offset: [0.05, 0.0, 0.0]
+      impaired_scale: [0.8, 0.75, 0.95]
+      impaired_offset: [0.05, 0.0, 0.12]
       impaired_damping_nms_per_rad: [3.0, 3.0, 2.0]
   grader:
     block: planners.vae.SafetyGrader
