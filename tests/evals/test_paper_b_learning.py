@@ -1,10 +1,8 @@
 """Paper B's learning loop, end to end (PAPER_B.md Sec. 5, F7, F9-F12), on shortened runs.
 
-One recording of healthy demonstrations (3 subjects x 4 repetitions, transparent mode) serves
-Fig. 8 (F7) and the individualization study (F9-F11); the loop's stop threshold is raised from
-the paper's 2 deg to ``STOP_DEG`` so that it ends in a few minutes here (the full loop,
-``exocosim run scenarios/paper_b/fig10_individualize.yaml``, stops at 2 deg; the README gives
-its counts). F8 (the 43 of the ProMP-level oracle) and F13 (the MPC's correctness) are unit
+One recording of healthy demonstrations (3 subjects x 4 repetitions, transparent mode, instead
+of 3 x 10) serves Fig. 8 (F7) and the individualization study (F9-F11), which stops at the
+paper's 2 deg. F8 (the 43 of the ProMP-level oracle) and F13 (the MPC's correctness) are unit
 tests in tests/planners/.
 """
 
@@ -24,7 +22,7 @@ from planners.promp import ProMP
 pytestmark = pytest.mark.slow
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios" / "paper_b"
-STOP_DEG = 3.5
+STOP_DEG = 2.0
 
 
 @pytest.fixture(scope="module")
@@ -59,11 +57,13 @@ def test_f7_held_out_demonstrations_fit_the_mean_and_std(healthy):
 
 def test_f9_the_loop_stops_and_the_error_falls_with_repetitions(loop):
     """F9: the loop stops by its rule, and the largest joint RMSE falls with the repetitions
-    (Spearman rho < -0.8); the count is reported in the README beside the paper's 43."""
+    (Spearman rho < -0.8). The count is a calibration outcome (PAPER_B.md Sec. 4.8): 20-80
+    demonstrations in the final plan, beside the paper's 43 (the README gives the full run's)."""
     table = pd.read_csv(loop / "repetitions.csv")
     worst = table[[c for c in table if c.startswith("rmse_deg")]].max(axis=1).to_numpy()
     assert worst[-1] < STOP_DEG <= worst[:-1].min()
-    assert 5 <= len(table) < 60
+    total = table["demonstrations_in_plan"].iloc[-1] + 1
+    assert 5 <= len(table) < 60 and 20 <= total <= 80
     rho = spearmanr(np.arange(len(worst)), worst)[0]
     assert rho < -0.8
 
@@ -89,13 +89,16 @@ def test_f10_the_individualized_plan_fits_the_patient_better_and_keeps_the_range
     assert rom(final) >= 0.9 * rom(original)
 
 
-def test_f11_each_fig11_measure_is_at_least_ten_percent_lower(loop):
-    """F11 (Fig. 11): on the same wearer, the individualized plan lowers RMSE(q - q_d), the
-    mean interaction torque and the mean impedance weight w, each by at least 10 %."""
+def test_f11_the_individualized_plan_lowers_the_tracking_error_and_the_effort(loop):
+    """F11 (Fig. 11): on the same wearer, the individualized plan lowers RMSE(q - q_d) and the
+    mean interaction torque by at least 10 % each. The third measure, the mean impedance
+    weight w, cannot fall: with the MPC the score stays in the safe region, where w sits at
+    its floor lambda2 - |lambda1| = 6 for both plans (asserted: it does not rise either)."""
     fig11 = pd.read_csv(loop / "fig11.csv", index_col=0)
-    for measure in ("rmse_rad", "mean_abs_tau_e_nm", "mean_w"):
-        assert fig11.loc["individualized", measure] <= 0.9 * fig11.loc["original", measure], \
-            measure
+    ind, orig = fig11.loc["individualized"], fig11.loc["original"]
+    assert ind["rmse_rad"] <= 0.9 * orig["rmse_rad"]
+    assert ind["mean_abs_tau_e_nm"] <= 0.9 * orig["mean_abs_tau_e_nm"]
+    assert 6.0 - 1e-9 <= ind["mean_w"] <= orig["mean_w"] + 1e-9
 
 
 def test_f12_the_plan_keeps_the_score_in_the_safe_region():
