@@ -43,7 +43,6 @@ the Python loop's set and get alone (no doStep), the floor under the Python-driv
 from __future__ import annotations
 
 import argparse
-import ctypes
 import math
 import os
 import statistics
@@ -53,7 +52,11 @@ import tempfile
 import time
 from pathlib import Path
 
-H = 1e-3
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import plant_paths  # noqa: E402
+from plant_paths import DirectPath, FMUPath, H  # noqa: E402
+
 INPUTS = ["tau_exo[1]", "tau_exo[2]", "tau_human[1]", "tau_human[2]", "tau_tremor[1]",
           "tau_tremor[2]", "tau_dist[1]", "tau_dist[2]"]
 OUTPUTS = ["q[1]", "q[2]", "qd[1]", "qd[2]", "theta[1]", "theta[2]", "thetad[1]", "thetad[2]",
@@ -75,106 +78,16 @@ def input_row(k: int, vary: bool) -> list[float]:
             0.003 * math.sin(80 * t), 0.003 * math.cos(70 * t)]
 
 
-class FMUPath:
-    """An FMU driven through fmpy's raw FMI 2 functions with preallocated buffers."""
-
-    def __init__(self, path: str, unzip: str, name: str, settings: dict[str, object]):
-        from fmpy import read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        md = read_model_description(path)
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
-        from cosim.fmu import guard_pythonfmu_exit
-
-        guard_pythonfmu_exit(self.fmu.dll)
-        self.fmu.setupExperiment(startTime=0.0)
-        for key, value in settings.items():
-            if isinstance(value, bool):
-                self.fmu.setBoolean([vr[key]], [value])
-            else:
-                self.fmu.setReal([vr[key]], [float(value)])
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-        ins = INPUTS if "tau_exo[1]" in vr else [f"u{i}" for i in range(8)]
-        outs = OUTPUTS if "q[1]" in vr else [f"y{i}" for i in range(9)]
-        self.vin = (ctypes.c_uint32 * 8)(*[vr[n] for n in ins])
-        self.vout = (ctypes.c_uint32 * 9)(*[vr[n] for n in outs])
-        self.bin = (ctypes.c_double * 8)()
-        self.bout = (ctypes.c_double * 9)()
-        f = self.fmu._functions
-        self.set_, self.step_, self.get_ = f["fmi2SetReal"], f["fmi2DoStep"], f["fmi2GetReal"]
-        self.k = 0
-
-    def run(self, rows: list[list[float]]) -> float:
-        set_, step_, get_, c = self.set_, self.step_, self.get_, self.fmu.component
-        vin, vout, bin_, bout = self.vin, self.vout, self.bin, self.bout
-        t0 = time.perf_counter()
-        for row in rows:
-            bin_[:] = row
-            set_(c, vin, 8, bin_)
-            if step_(c, self.k * H, H, 1) != 0:
-                raise RuntimeError(f"fmi2DoStep failed at step {self.k}")
-            get_(c, vout, 9, bout)
-            self.k += 1
-        return (time.perf_counter() - t0) / len(rows)
-
-    def close(self) -> None:
-        self.fmu.terminate()
-        # keep pythonfmu's library loaded: fmpy's freeInstance unloads it, and its destructor
-        # then touches the interpreter (heap corruption at process exit)
-        self.fmu.fmi2FreeInstance(self.fmu.component)
-
-
-class DirectPath:
-    """The Exudyn model stepped with plant.wrist.WristStepper through the calls the FMU's slave
-    makes (set_inputs, advance_to, outputs)."""
-
-    def __init__(self, settings: dict[str, object]):
-        from plant.wrist import StepperSettings, WristStepper
-
-        self.s = WristStepper(settings=StepperSettings(**settings))
-        self.k = 0
-
-    def run(self, rows: list[list[float]]) -> float:
-        s = self.s
-        t0 = time.perf_counter()
-        for u in rows:
-            s.set_inputs(u)
-            s.advance_to(self.k * H + H)
-            s.outputs()
-            self.k += 1
-        return (time.perf_counter() - t0) / len(rows)
-
-    def close(self) -> None:
-        self.s.close()
-
-
-def timed(path: FMUPath | DirectPath, rows: list[list[float]]) -> tuple[float, float]:
-    """(wall, CPU) seconds per step of one block."""
-    c0 = time.process_time()
-    wall = path.run(rows)
-    return wall, (time.process_time() - c0) / len(rows)
-
-
 def measure(paths: dict[str, FMUPath | DirectPath], vary: bool, steps: int,
             repeats: int) -> dict[str, float]:
-    """Median wall and CPU time per step of each path, blocks interleaved."""
-    blocks: dict[str, list[float]] = {}
+    """Median wall (``name``) and CPU (``name_cpu``) time per step of each path, blocks
+    interleaved (benchmarks/plant_paths.py); the paths are closed afterwards."""
     try:
-        for r in range(repeats + 1):                    # the first block warms up
-            rows = [input_row(k, vary) for k in range(r * steps, (r + 1) * steps)]
-            for name, path in paths.items():
-                wall, cpu = timed(path, rows)
-                if r:
-                    blocks.setdefault(name, []).append(wall)
-                    blocks.setdefault(f"{name}_cpu", []).append(cpu)
+        res = plant_paths.measure(paths, lambda k: input_row(k, vary), steps, repeats)
     finally:
         for path in paths.values():
             path.close()
-    return {key: statistics.median(v) for key, v in blocks.items()}
+    return {**{n: w for n, (w, _) in res.items()}, **{f"{n}_cpu": c for n, (_, c) in res.items()}}
 
 
 def floor_fmu(out_dir: Path) -> Path:
@@ -211,11 +124,13 @@ def floor_fmu(out_dir: Path) -> Path:
 
 def run_configs(path: str, unzip: str, steps: int, repeats: int,
                 labels: list[str]) -> dict[str, dict[str, float]]:
+    from plant.wrist import StepperSettings, WristStepper
+
     results = {}
     for label in labels:
         settings, vary = CONFIGS[label]
         paths = {"fmu": FMUPath(path, unzip, f"bench{label}", settings),
-                 "direct": DirectPath(settings)}
+                 "direct": DirectPath(WristStepper(settings=StepperSettings(**settings)))}
         results[label] = r = measure(paths, vary, steps, repeats)
         print(f"{label or '_default'}: FMU {r['fmu'] * 1e6:.1f} us/step wall "
               f"({r['fmu_cpu'] * 1e6:.1f} CPU), direct {r['direct'] * 1e6:.1f} us/step wall "
@@ -292,12 +207,13 @@ class IOFloorPath(FMUPath):
 
     def run(self, rows: list[list[float]]) -> float:
         set_, get_, c = self.set_, self.get_, self.fmu.component
-        vin, vout, bin_, bout = self.vin, self.vout, self.bin, self.bout
+        vin, vout, bin_, bout, n_in, n_out = (self.vin, self.vout, self.bin, self.bout,
+                                              self.n_in, self.n_out)
         t0 = time.perf_counter()
         for row in rows:
             bin_[:] = row
-            set_(c, vin, 8, bin_)
-            get_(c, vout, 9, bout)
+            set_(c, vin, n_in, bin_)
+            get_(c, vout, n_out, bout)
         return (time.perf_counter() - t0) / len(rows)
 
 
