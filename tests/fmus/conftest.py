@@ -188,8 +188,9 @@ class PlantDriver:
 
         self.md = fmpy.read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
-        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.input_names = [v.name for v in self.md.modelVariables if v.causality == "input"]
+        self.output_names = [v.name for v in self.md.modelVariables
+                             if v.causality == "output"]
         self.messages: list[str] = []
         self.fatal = False
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip_dir,
@@ -202,8 +203,8 @@ class PlantDriver:
         self._cb = cb
         self.fmu.instantiate(callbacks=cb, loggingOn=True)
         guard_pythonfmu_exit(self.fmu.dll)
-        self.in_vrs = [self.vr[n] for n in self.inputs]
-        self.out_vrs = [self.vr[n] for n in self.outputs]
+        self.in_vrs = [self.vr[n] for n in self.input_names]
+        self.out_vrs = [self.vr[n] for n in self.output_names]
 
     def _log(self, env, instance, status, category, message):
         self.messages.append(message.decode())
@@ -224,6 +225,9 @@ class PlantDriver:
     def step(self, t: float, h: float, u: Sequence[float]) -> np.ndarray:
         self.fmu.setReal(self.in_vrs, list(u))
         self.fmu.doStep(t, h)
+        return self.outputs()
+
+    def outputs(self) -> np.ndarray:
         return np.array(self.fmu.getReal(self.out_vrs))
 
     def close(self) -> None:

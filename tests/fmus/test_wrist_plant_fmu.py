@@ -13,16 +13,8 @@ from pathlib import Path
 import fmpy
 import numpy as np
 import pytest
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
 from fmpy.validation import validate_fmu
 
-from cosim.fmu import guard_pythonfmu_exit
 from fmus import registry
 from plant import wrist as w
 
@@ -47,76 +39,17 @@ def wrist_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-@pytest.fixture(scope="module")
-def unzipped(wrist_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
-    return fmpy.extract(str(wrist_fmu), str(tmp_path_factory.mktemp("wrist_unzip")))
-
-
-class Plant:
-    """One FMU instance addressed by name; collects the FMU's log messages."""
-
-    def __init__(self, path: Path, unzip_dir: str, name: str):
-        self.md = fmpy.read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.messages: list[str] = []
-        self.fatal = False
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip_dir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(self._log)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        self._cb = cb
-        self.fmu.instantiate(callbacks=cb, loggingOn=True)
-        guard_pythonfmu_exit(self.fmu.dll)
-        self.in_vrs = [self.vr[n] for n in INPUTS]
-        self.out_vrs = [self.vr[n] for n in OUTPUTS]
-
-    def _log(self, env, instance, status, category, message):
-        self.messages.append(message.decode())
-        self.fatal = self.fatal or status >= 4
-
-    def init(self, params: dict[str, float] | None = None) -> None:
-        self.fmu.setupExperiment(startTime=0.0)
-        for name, value in (params or {}).items():
-            self.fmu.setReal([self.vr[name]], [float(value)])
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-
-    def step(self, t: float, h: float, u: list[float]) -> np.ndarray:
-        self.fmu.setReal(self.in_vrs, u)
-        self.fmu.doStep(t, h)
-        return np.array(self.fmu.getReal(self.out_vrs))
-
-    def outputs(self) -> np.ndarray:
-        return np.array(self.fmu.getReal(self.out_vrs))
-
-    def close(self) -> None:
-        try:
-            self.fmu.terminate()
-        except fmpy.fmi1.FMICallException:
-            pass                    # terminate is refused after an error; free anyway
-        # free the instance but keep pythonfmu's library loaded (fmpy's freeInstance unloads
-        # it, and its destructor then touches the interpreter: heap corruption at exit).
-        # After a Fatal status pythonfmu 0.7 has already released its Python objects, and
-        # freeing the instance would release them a second time (cleanPyObject runs in both
-        # handle_py_exception and the destructor): such an instance is left allocated.
-        if not self.fatal:
-            self.fmu.fmi2FreeInstance(self.fmu.component)
-
-
 @pytest.fixture
-def open_plant(wrist_fmu: Path, unzipped: str) -> Iterator:
-    plants: list[Plant] = []
+def open_plant(wrist_fmu: Path, open_plant_fmu) -> Iterator:
+    """open_plant(name) -> the conftest's PlantDriver on the wrist FMU (inputs and outputs in
+    the model description's order, which is INPUTS and OUTPUTS)."""
 
-    def make(name: str = "plant") -> Plant:
-        plants.append(Plant(wrist_fmu, unzipped, name))
-        return plants[-1]
+    def make(name: str = "plant"):
+        plant = open_plant_fmu(wrist_fmu, name)
+        assert plant.input_names == INPUTS and plant.output_names == OUTPUTS
+        return plant
 
     yield make
-    for p in plants:
-        p.close()
 
 
 def inputs(k: int, scale: float = 1.0) -> list[float]:
