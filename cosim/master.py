@@ -115,6 +115,8 @@ class Master:
                 n += 1
         driven = {(c.dst, c.dst_var): c for c in plan.connections}
         consts: list[float] = []
+        #: (component, input) -> the slot of S that holds an unconnected input's value
+        const_slots: dict[tuple[str, str], int] = {}
         gathers: dict[str, tuple[np.ndarray, np.ndarray | None, np.ndarray | None]] = {}
         for name in plan.order:
             comp = self.components[name]
@@ -124,6 +126,7 @@ class Master:
             for var in order:
                 con = driven.get((name, var))
                 if con is None:
+                    const_slots[(name, var)] = n + len(consts)
                     src.append(n + len(consts))
                     consts.append(float(comp.u[order.index(var)]))
                     scale.append(1.0)
@@ -137,6 +140,7 @@ class Master:
                              None if trivial else np.array(scale),
                              None if trivial else np.array(offset))
         self.slots = slots
+        self.const_slots = const_slots
         self.S = np.zeros(n + len(consts))
         self.S[n:] = consts
         self.S_prev = self.S.copy()
@@ -209,6 +213,9 @@ class Master:
                 while ev_i < n_ev and events[ev_i].tick == k:
                     ev = events[ev_i]
                     self.components[ev.component].set_value(ev.variable, ev.value)
+                    slot = self.const_slots.get((ev.component, ev.variable))
+                    if slot is not None:    # an unconnected input: its value is gathered
+                        self.S[slot] = self.S_prev[slot] = float(ev.value)
                     log.info("t = %g s: %s.%s = %r", k * h, ev.component, ev.variable, ev.value)
                     ev_i += 1
                 t = k * h

@@ -152,6 +152,20 @@ def test_event_sets_tunable_fmu_parameter(test_fmus):
     assert df["src.ramp"].iloc[-1] == pytest.approx(0.3)
 
 
+def test_event_on_an_unconnected_input_holds_until_the_next_event(blocks_file):
+    """An event sets an unconnected block input: the block sees the new value from that tick
+    on (the master gathers unconnected inputs from its own slots every step)."""
+    df = exocosim.simulate(scenario({"c": {"block": f"{blocks_file}:Counter", "period": "1 ms"}},
+                                    events=[{"at": "10 ms", "set": {"c.u": 3.0}},
+                                            {"at": "20 ms", "set": {"c.u": -1.5}}],
+                                    record=["c.seen"], duration=0.03)).signals
+    seen = df["c.seen"].to_numpy()
+    # row k + 1 holds what the block saw at tick k
+    np.testing.assert_array_equal(seen[1:11], 7.0)
+    np.testing.assert_array_equal(seen[11:21], 3.0)
+    np.testing.assert_array_equal(seen[21:], -1.5)
+
+
 def test_unconnected_input_keeps_start(blocks_file):
     plan = plan_scenario(scenario({"c": {"block": f"{blocks_file}:Counter"}}, duration=0.02))
     assert plan.unconnected == ["c.u"]
