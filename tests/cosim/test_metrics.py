@@ -124,9 +124,9 @@ def test_band_power_bad_band_is_an_error(band, message):
 
 # -- evaluate: element-wise pairing, windows, units ---------------------------------------
 def _frame() -> pd.DataFrame:
-    """Two 2-vectors whose elements all differ: x = [sin, 3 + t], r = [sin + 0.1, 2 t]."""
+    """Two 2-vectors whose elements all differ: x = [sin - 0.5, 3 + t], r = [sin + 0.1, 2 t]."""
     t = np.arange(2001) * DT
-    df = pd.DataFrame({"x[1]": np.sin(2 * np.pi * t), "x[2]": 3.0 + t,
+    df = pd.DataFrame({"x[1]": np.sin(2 * np.pi * t) - 0.5, "x[2]": 3.0 + t,
                        "r[1]": np.sin(2 * np.pi * t) + 0.1, "r[2]": 2.0 * t},
                       index=pd.Index(t, name="t"))
     df.attrs["units"] = {"x[1]": "rad", "x[2]": "N.m", "r[1]": "rad", "r[2]": "N.m"}
@@ -141,12 +141,12 @@ def _values(df: pd.DataFrame, **spec) -> list[float]:
 def test_rmse_pairs_element_i_with_element_i():
     df = _frame()
     t = df.index.to_numpy()
-    # closed forms: x1 - r1 = -0.1; x2 - r2 = 3 - t over t = 0..2 s, whose mean square is
+    # closed forms: x1 - r1 = -0.6; x2 - r2 = 3 - t over t = 0..2 s, whose mean square is
     # (sum_k (3 - k h)^2) / n with the sums of k and k^2 (Faulhaber)
     n, N = len(t), len(t) - 1
     s1, s2 = N * (N + 1) / 2, N * (N + 1) * (2 * N + 1) / 6
     ms2 = (9 * n - 6 * DT * s1 + DT ** 2 * s2) / n
-    np.testing.assert_allclose(_values(df, kind="rmse", a="x", b="r"), [0.1, math.sqrt(ms2)],
+    np.testing.assert_allclose(_values(df, kind="rmse", a="x", b="r"), [0.6, math.sqrt(ms2)],
                                rtol=1e-12)
     # a signal against itself is 0 in every element
     assert _values(df, kind="rmse", a="x", b="x") == [0.0, 0.0]
@@ -154,20 +154,21 @@ def test_rmse_pairs_element_i_with_element_i():
 
 def test_rms_mean_max_abs_per_element_and_window():
     df = _frame()
-    # x1 = sin(2 pi t) over whole periods: rms 1/sqrt(2), mean 0, max 1 (reached at 0.25 s)
+    # x1 = sin(2 pi t) - 0.5 over whole periods: rms sqrt(1/2 + 1/4), mean -0.5, max |x1| 1.5
+    # (at 0.75 s; its largest value is 0.5)
     # x2 = 3 + t on 0.5..1.5 s (both ends inclusive): mean 4, max 4.5, rms from the sums
     t = np.arange(500, 1501) * DT
     ms = 9 + 6 * t.mean() + (t ** 2).mean()
     window = {"start": 0.5, "stop": 1.5}
     # (the first 2000 samples, 0..1.999 s, are two whole periods of x1)
-    assert _values(df, kind="rms", a="x[1]", stop=1.999) == pytest.approx([1 / math.sqrt(2)],
+    assert _values(df, kind="rms", a="x[1]", stop=1.999) == pytest.approx([math.sqrt(0.75)],
                                                                           rel=1e-12)
     assert _values(df, kind="rms", a="x[2]", **window) == pytest.approx([math.sqrt(ms)],
                                                                         rel=1e-12)
     mean = _values(df, kind="mean", a="x", stop=1.999)
-    assert mean[0] == pytest.approx(0.0, abs=1e-12)
+    assert mean[0] == pytest.approx(-0.5, rel=1e-12)
     assert _values(df, kind="mean", a="x[2]", **window) == pytest.approx([4.0], rel=1e-12)
-    assert _values(df, kind="max_abs", a="x", **window) == pytest.approx([1.0, 4.5], rel=1e-12)
+    assert _values(df, kind="max_abs", a="x", **window) == pytest.approx([1.5, 4.5], rel=1e-12)
     table = metrics.evaluate(df, [MetricSpec(kind="max_abs", a="x")])
     assert table["signal"].tolist() == ["x[1]", "x[2]"]
     assert table["unit"].tolist() == ["rad", "N.m"]
