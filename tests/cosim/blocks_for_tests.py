@@ -124,3 +124,19 @@ class DegSine(Block):
     def step(self, t: float) -> None:
         self.y.v[0] = 10.0 * np.sin(2 * np.pi * 1.5 * t)
         self.y.v[1] = -self.y.v[0]
+
+
+class RadGain(Block):
+    """y = k * u with u and y in rad (a DegGain output connected to it converts deg -> rad)."""
+
+    class Params(BlockParams):
+        k: float = 1.0
+
+    period_s = 0.001
+
+    def setup(self) -> None:
+        self.u = self.declare_input("u", 2, "rad")
+        self.y = self.declare_output("y", 2, "rad")
+
+    def step(self, t: float) -> None:
+        self.y.v[:] = self.p.k * self.u.v
