@@ -118,18 +118,40 @@ def test_white_noise_statistics_and_seeds(sensor, open_fmu, run_fmu):
     assert abs(np.corrcoef(a[1:, 0], a[:-1, 0])[0, 1]) < 0.05
 
 
-def test_band_limited_noise_lies_above_its_corner(sensor, open_fmu, run_fmu):
+def _designed_noise_psd(std: float, corner_hz: float, f: np.ndarray) -> np.ndarray:
+    """One-sided PSD of the band-limited noise as designed: unit white noise through scipy's
+    2nd-order Butterworth high-pass at the corner, scaled to standard deviation ``std``."""
+    b, a = ss.butter(2, corner_hz, btype="high", fs=1.0 / H)
+    impulse = ss.lfilter(b, a, np.r_[1.0, np.zeros(2 ** 16 - 1)])
+    gain2 = std ** 2 / np.sum(impulse ** 2)  # unit variance after the filter, then std^2
+    _, resp = ss.freqz(b, a, worN=f, fs=1.0 / H)
+    return gain2 * np.abs(resp) ** 2 * 2 * H
+
+
+def test_band_limited_noise_has_the_designed_high_pass_spectrum(sensor, open_fmu, run_fmu):
     d = open_fmu(sensor)
     std, corner = 0.001, 10.0
     d.setup({"filter_on": False, "noise": 2, "noise_std": std, "noise_corner_hz": corner,
              "seed": 3})
-    steps = 40000
+    steps = 60000
     y = run_fmu(d, {"u[1]": np.zeros(steps), "u[2]": np.zeros(steps)}, ["y[1]"], H, steps)[:, 0]
     y = y[1000:]  # past the start-up of the high-pass
     f, p = ss.welch(y, fs=1.0 / H, nperseg=4096)
-    above = p[f >= corner].sum() / p.sum()
-    assert above > 0.95
-    assert abs(np.std(y) / std - 1.0) < 0.05
+    ref = _designed_noise_psd(std, corner, f)
+    # the spectrum, averaged over octaves (20-1000 bins x 27 segments each), follows the
+    # design within 1 dB from half the corner (-12 dB) to near Nyquist; the 0.1 Hz corner of
+    # nearly white noise is 5 dB off in the lowest octave
+    edges = [5.0, 10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 480.0]
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        sel = (f >= lo) & (f < hi)
+        ratio_db = 10 * np.log10(p[sel].mean() / ref[sel].mean())
+        assert abs(ratio_db) < 1.0, (lo, hi, ratio_db)
+    # under 1 % of the power below the corner (white noise has 2 %, the design 0.27 %)
+    below = p[f < corner].sum() / p.sum()
+    designed = ref[f < corner].sum() / ref.sum()
+    assert below < 0.01
+    assert below == pytest.approx(designed, rel=0.3)
+    assert abs(np.std(y) / std - 1.0) < 0.03
 
 
 def test_quantization_in_encoder_counts(sensor, open_fmu, run_fmu):
