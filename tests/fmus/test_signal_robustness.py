@@ -31,8 +31,10 @@ def _parameters(name: str) -> list[tuple[str, str]]:
 def test_bad_values_never_crash(signal_fmu, open_fmu, name, version):
     path = signal_fmu(name, version)
     d = open_fmu(path)
-    outputs = [v.name for v in fmpy.read_model_description(str(path)).modelVariables
-               if v.causality == "output"]
+    variables = fmpy.read_model_description(str(path)).modelVariables
+    outputs = [v.name for v in variables if v.causality == "output"]
+    # moderate nonzero inputs, so that a filter or law built from a bad value shows in y
+    inputs = {v.name: 0.1 * (i + 1) for i, v in enumerate(variables) if v.causality == "input"}
     for param, type_ in _parameters(name):
         for value in BAD_REALS if type_ == "Real" else BAD_INTS:
             d.reset()
@@ -45,11 +47,16 @@ def test_bad_values_never_crash(signal_fmu, open_fmu, name, version):
                 continue
             try:
                 for k in range(3):
+                    d.set(inputs)
                     d.step(k * STEP[name], STEP[name])
             except FMICallException:
                 assert d.messages, (param, value)  # a refused step says why
                 continue
-            assert len(d.get(outputs)) == len(outputs)
+            # accepted: the outputs are numbers, not NaN or inf
+            values = d.get(outputs)
+            assert len(values) == len(outputs)
+            bad = [n for n, x in zip(outputs, values) if not np.isfinite(x)]
+            assert not bad, f"{name}: {param} = {value} gives non-finite {', '.join(bad)}"
 
 
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
