@@ -8,16 +8,17 @@ from cosim.block import Block, BlockParams
 
 
 class DegGain(Block):
-    """y = k * u with u declared in degrees and y in radians-unaware degrees."""
+    """y = k * u with u and y declared in degrees (``unit``)."""
 
     class Params(BlockParams):
         k: float = 1.0
 
     period_s = 0.001
+    unit = "deg"
 
     def setup(self) -> None:
-        self.u = self.declare_input("u", 2, "deg")
-        self.y = self.declare_output("y", 2, "deg")
+        self.u = self.declare_input("u", 2, self.unit)
+        self.y = self.declare_output("y", 2, self.unit)
 
     def step(self, t: float) -> None:
         self.y.v[:] = self.p.k * self.u.v
@@ -126,17 +127,7 @@ class DegSine(Block):
         self.y.v[1] = -self.y.v[0]
 
 
-class RadGain(Block):
+class RadGain(DegGain):
     """y = k * u with u and y in rad (a DegGain output connected to it converts deg -> rad)."""
 
-    class Params(BlockParams):
-        k: float = 1.0
-
-    period_s = 0.001
-
-    def setup(self) -> None:
-        self.u = self.declare_input("u", 2, "rad")
-        self.y = self.declare_output("y", 2, "rad")
-
-    def step(self, t: float) -> None:
-        self.y.v[:] = self.p.k * self.u.v
+    unit = "rad"
