@@ -7,11 +7,20 @@ elements (``planner.r[1]``, ...), one row each.
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pandas as pd
 from scipy import signal as sps
 
 from .errors import ScenarioError
+
+log = logging.getLogger(__name__)
+
+
+class WindowTooShort(ValueError):
+    """The window holds too few samples for the metric: :func:`evaluate` reports NaN and a
+    warning for it (a short trial run), where other bad input is an error."""
 
 
 def rmse(a: np.ndarray, b: np.ndarray) -> float:
@@ -46,8 +55,8 @@ def lag(a: np.ndarray, b: np.ndarray, dt: float, max_lag_s: float = 2.0) -> floa
     n = len(a)
     m = min(int(max_lag_s / dt), n // 2)
     if m < 1:
-        raise ValueError(f"lag: {n} samples leave no lag to search (max_lag_s = {max_lag_s:g} s,"
-                         f" dt = {dt:g} s); use a longer window")
+        raise WindowTooShort(f"lag: {n} samples leave no lag to search (max_lag_s = "
+                             f"{max_lag_s:g} s, dt = {dt:g} s); use a longer window")
     rho = _overlap_correlation(a - a.mean(), b - b.mean(), m)
     i = int(np.nanargmax(rho)) if np.isfinite(rho).any() else -1
     if i <= 0 or i >= len(rho) - 1 or not np.isfinite(rho[i - 1:i + 2]).all():
@@ -90,7 +99,8 @@ def band_power_db(a: np.ndarray, dt: float, band: tuple[float, float]) -> float:
 
     A sine of amplitude A at least two frequency bins (0.5 Hz with 4 s segments) inside the
     band gives A^2 / 2; white noise of variance s^2 gives s^2 (hi - lo) / (fs / 2). A band
-    narrower than two bins of the PSD, or not inside 0..fs/2, is an error.
+    narrower than two bins of the PSD, or not inside 0..fs/2, is an error (WindowTooShort when
+    a longer window would give the bins).
     """
     a = _signal(a, "band_power_db")
     fs = 1.0 / dt
@@ -102,9 +112,11 @@ def band_power_db(a: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     f, p = sps.welch(a - a.mean(), fs=fs, nperseg=nper)
     sel = (f >= lo) & (f <= hi)
     if sel.sum() < 3:
-        raise ValueError(f"band_power_db: band [{lo:g}, {hi:g}] Hz holds {sel.sum()} bin(s) of "
-                         f"the PSD (resolution {f[1]:.3g} Hz from {nper} samples per segment); "
-                         "widen the band or lengthen the window")
+        # with the longest segments the band is too narrow; else the window is too short
+        error = ValueError if nper == int(4 * fs) else WindowTooShort
+        raise error(f"band_power_db: band [{lo:g}, {hi:g}] Hz holds {sel.sum()} bin(s) of the "
+                    f"PSD (resolution {f[1]:.3g} Hz from {nper} samples per segment); widen the "
+                    "band or lengthen the window")
     power = np.trapezoid(p[sel], f[sel])
     return float(10 * np.log10(max(power, 1e-300)))
 
@@ -114,7 +126,7 @@ def _signal(a: np.ndarray, what: str, min_len: int = 2) -> np.ndarray:
     if a.ndim != 1:
         raise ValueError(f"{what}: expected a 1-D signal, found shape {a.shape}")
     if len(a) < min_len:
-        raise ValueError(f"{what}: needs at least {min_len} samples, found {len(a)}")
+        raise WindowTooShort(f"{what}: needs at least {min_len} samples, found {len(a)}")
     return a
 
 
@@ -155,11 +167,15 @@ def evaluate(df: pd.DataFrame, specs: list) -> pd.DataFrame:
         for ac, bc in zip(a_cols, b_cols):
             a = window[ac].to_numpy()
             b = window[bc].to_numpy() if bc else None
+            where = f"metrics[{index}]{f' ({spec.name})' if spec.name else ''}, signal '{ac}'"
+            unit = _unit(spec.kind, df.attrs.get("units", {}).get(ac))
             try:
-                value, unit = _one(spec, a, b, dt, df.attrs.get("units", {}).get(ac))
+                value = _one(spec, a, b, dt)
+            except WindowTooShort as exc:
+                log.warning("%s: %s; the value is NaN", where, exc)
+                value = float("nan")
             except ValueError as exc:
-                label = f" ({spec.name})" if spec.name else ""
-                raise ScenarioError(f"metrics[{index}]{label}, signal '{ac}': {exc}") from None
+                raise ScenarioError(f"{where}: {exc}") from None
             label = spec.name or spec.kind
             rows.append({"metric": label, "kind": spec.kind, "signal": ac, "reference": bc or "",
                          "start_s": spec.start, "stop_s": spec.stop, "value": value,
@@ -168,21 +184,29 @@ def evaluate(df: pd.DataFrame, specs: list) -> pd.DataFrame:
                                        "stop_s", "value", "unit"])
 
 
-def _one(spec, a, b, dt, unit):  # noqa: ANN001, ANN202 - internal dispatch
+def _unit(kind: str, unit: str | None) -> str:
+    if kind == "lag":
+        return "s"
+    if kind == "band_power_db":
+        return f"dB re 1 {unit}^2" if unit else "dB"
+    return unit or ""
+
+
+def _one(spec, a, b, dt):  # noqa: ANN001, ANN202 - internal dispatch
     if len(a) == 0:
-        return float("nan"), unit or ""
+        return float("nan")
     if spec.kind in ("rmse", "lag") and b is None:
         raise ScenarioError(f"metric {spec.kind} of '{spec.a}' needs a reference 'b'")
     if spec.kind == "rmse":
-        return rmse(a, b), unit or ""
+        return rmse(a, b)
     if spec.kind == "rms":
-        return rms(a), unit or ""
+        return rms(a)
     if spec.kind == "lag":
-        return lag(a, b, dt), "s"
+        return lag(a, b, dt)
     if spec.kind == "band_power_db":
         if spec.band is None:
             raise ScenarioError(f"metric band_power_db of '{spec.a}' needs 'band: [lo, hi]' Hz")
-        return band_power_db(a, dt, spec.band), f"dB re 1 {unit}^2" if unit else "dB"
+        return band_power_db(a, dt, spec.band)
     if spec.kind == "mean":
-        return float(np.mean(a)), unit or ""
-    return float(np.max(np.abs(a))), unit or ""
+        return float(np.mean(a))
+    return float(np.max(np.abs(a)))

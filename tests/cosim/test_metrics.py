@@ -188,7 +188,19 @@ def test_lag_and_band_power_through_evaluate():
 def test_a_metric_that_cannot_be_computed_is_located():
     df = _frame()
     with pytest.raises(ScenarioError, match=r"metrics\[1\] \(tremor\), signal 'x\[1\]': "
-                                            r"band_power_db: band \[4, 4.1\] Hz"):
+                                            r"band_power_db: band \[400, 600\] Hz must"):
         metrics.evaluate(df, [MetricSpec(kind="rms", a="x"),
                               MetricSpec(name="tremor", kind="band_power_db", a="x",
-                                         band=(4.0, 4.1))])
+                                         band=(400.0, 600.0))])
+
+
+def test_a_window_too_short_gives_nan_and_a_warning(caplog):
+    # 0.3 s: 300 samples, PSD bins 3.3 Hz apart; a short trial run still gets its report
+    df = _frame().iloc[:300]
+    table = metrics.evaluate(df, [MetricSpec(name="tremor", kind="band_power_db", a="x[1]",
+                                             band=(3.0, 6.0)),
+                                  MetricSpec(kind="rms", a="x[1]")])
+    assert math.isnan(table["value"].iloc[0]) and table["unit"].iloc[0] == "dB re 1 rad^2"
+    assert table["value"].iloc[1] > 0
+    assert "metrics[0] (tremor), signal 'x[1]': band_power_db" in caplog.text
+    assert "lengthen the window" in caplog.text
