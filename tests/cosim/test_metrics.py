@@ -113,6 +113,7 @@ def test_band_power_of_white_noise_follows_parseval():
 
 @pytest.mark.parametrize("band,message", [
     ((4.0, 4.2), r"band \[4, 4.2\] Hz holds 1 bin\(s\) of the PSD \(resolution 0.25 Hz"),
+    ((4.0, 4.3), r"band \[4, 4.3\] Hz holds 2 bin\(s\)"),
     ((6.0, 3.0), r"band \[6, 3\] Hz must satisfy 0 <= lo < hi <= fs/2 = 500 Hz"),
     ((100.0, 700.0), "must satisfy"),
     ((-1.0, 3.0), "must satisfy"),
@@ -204,3 +205,16 @@ def test_a_window_too_short_gives_nan_and_a_warning(caplog):
     assert table["value"].iloc[1] > 0
     assert "metrics[0] (tremor), signal 'x[1]': band_power_db" in caplog.text
     assert "lengthen the window" in caplog.text
+
+
+def test_unrecorded_or_mismatched_signals_are_named():
+    df = _frame()
+    # the names recorded for that component are listed, not the others
+    df["y[1]"] = 0.0
+    with pytest.raises(ScenarioError, match=r"metric signal 'x\.q' was not recorded; "
+                                            r"recorded: x\[1\], x\[2\]$"):
+        metrics.evaluate(df, [MetricSpec(kind="rms", a="x.q")])
+    for a, b, na, nb in (("x", "r[1]", 2, 1), ("r[2]", "x", 1, 2)):
+        with pytest.raises(ScenarioError, match=f"'{a}' has {na} elements, '{b}' has {nb}"
+                           .replace("[", r"\[").replace("]", r"\]")):
+            metrics.evaluate(df, [MetricSpec(kind="rmse", a=a, b=b)])
