@@ -68,6 +68,25 @@ def test_lag_of_a_butterworth_output_is_its_group_delay(order, seed):
     assert 0.99 * lo < got < 1.01 * hi, (got, lo, hi)
 
 
+def test_lag_with_noise_offsets_small_signals_and_short_windows():
+    b = intention(T_WIN, 1)
+    a = intention(T_WIN - 0.092, 1)
+    # independent noise on a: the peak stays at the delay (it is a correlation coefficient,
+    # not a covariance less a norm, whose peak the noise would drag)
+    for seed in range(3):
+        noisy = a + np.random.default_rng(seed).normal(0.0, 0.3, len(a))
+        assert metrics.lag(noisy, b, DT) == pytest.approx(0.092, abs=0.005)
+    # a large offset (an angle in encoder counts) and a tiny amplitude change nothing
+    assert metrics.lag(a + 1e8, b - 3e7, DT) == pytest.approx(0.092, abs=1e-6)
+    assert metrics.lag(1e-4 * a, 1e-4 * b, DT) == pytest.approx(0.092, abs=1e-6)
+    # a window of 2^12 samples (no wrap-around of the FFT correlation) and one of 1 s, where
+    # the search stops at half the window (overlaps of a few samples correlate perfectly)
+    for n in (4096, 1000):
+        t = np.arange(n) * DT
+        assert metrics.lag(intention(t - 0.05, 2), intention(t, 2), DT) == pytest.approx(
+            0.05, abs=1e-6)
+
+
 def test_lag_outside_the_search_range_is_nan():
     b = intention(T_WIN, 0)
     a = intention(T_WIN - 0.5, 0)
@@ -80,8 +99,13 @@ def test_lag_of_a_constant_signal_is_nan_and_bad_input_is_named():
     assert math.isnan(metrics.lag(np.full_like(b, 0.2), b, DT))
     with pytest.raises(ValueError, match=r"differ in length \(10001 and 10 samples\)"):
         metrics.lag(b, b[:10], DT)
-    with pytest.raises(ValueError, match="lag: dt must be > 0"):
-        metrics.lag(b, b, 0.0)
+    with pytest.raises(ValueError, match=r"differ in length \(10 and 10001 samples\)"):
+        metrics.lag(b[:10], b, DT)
+    for dt in (0.0, -DT):
+        with pytest.raises(ValueError, match="lag: dt must be > 0"):
+            metrics.lag(b, b, dt)
+    with pytest.raises(metrics.WindowTooShort, match="leave no lag to search"):
+        metrics.lag(b, b, DT, max_lag_s=DT / 2)
 
 
 # -- band power ----------------------------------------------------------------------------
@@ -117,6 +141,7 @@ def test_band_power_of_white_noise_follows_parseval():
     ((6.0, 3.0), r"band \[6, 3\] Hz must satisfy 0 <= lo < hi <= fs/2 = 500 Hz"),
     ((100.0, 700.0), "must satisfy"),
     ((-1.0, 3.0), "must satisfy"),
+    ((3.0, 3.0), "must satisfy"),
 ])
 def test_band_power_bad_band_is_an_error(band, message):
     with pytest.raises(ValueError, match=message):
@@ -170,9 +195,18 @@ def test_rms_mean_max_abs_per_element_and_window():
     assert mean[0] == pytest.approx(-0.5, rel=1e-12)
     assert _values(df, kind="mean", a="x[2]", **window) == pytest.approx([4.0], rel=1e-12)
     assert _values(df, kind="max_abs", a="x", **window) == pytest.approx([1.5, 4.5], rel=1e-12)
-    table = metrics.evaluate(df, [MetricSpec(kind="max_abs", a="x")])
-    assert table["signal"].tolist() == ["x[1]", "x[2]"]
-    assert table["unit"].tolist() == ["rad", "N.m"]
+    for kind in ("max_abs", "mean", "rms"):
+        table = metrics.evaluate(df, [MetricSpec(kind=kind, a="x")])
+        assert table["signal"].tolist() == ["x[1]", "x[2]"]
+        assert table["unit"].tolist() == ["rad", "N.m"]
+    table = metrics.evaluate(df, [MetricSpec(kind="rmse", a="x", b="r")])
+    assert table["unit"].tolist() == ["rad", "N.m"] and table["reference"].tolist() == [
+        "r[1]", "r[2]"]
+    # one sample is enough for the plain statistics; none is an error
+    assert metrics.rmse(np.array([3.0]), np.array([-1.0])) == 4.0
+    assert metrics.rms(np.array([-2.0])) == 2.0
+    with pytest.raises(ValueError, match="rmse: needs at least 1 samples, found 0"):
+        metrics.rmse(np.array([]), np.array([]))
 
 
 def test_lag_and_band_power_through_evaluate():
@@ -214,6 +248,10 @@ def test_unrecorded_or_mismatched_signals_are_named():
     with pytest.raises(ScenarioError, match=r"metric signal 'x\.q' was not recorded; "
                                             r"recorded: x\[1\], x\[2\]$"):
         metrics.evaluate(df, [MetricSpec(kind="rms", a="x.q")])
+    # an unknown component: the first ten recorded names
+    wide = pd.DataFrame({f"c{i}.y": [0.0, 1.0] for i in range(12)})
+    with pytest.raises(ScenarioError, match=r"recorded: c0.y, .*, c9.y$"):
+        metrics.evaluate(wide, [MetricSpec(kind="rms", a="z.y")])
     for a, b, na, nb in (("x", "r[1]", 2, 1), ("r[2]", "x", 1, 2)):
         with pytest.raises(ScenarioError, match=f"'{a}' has {na} elements, '{b}' has {nb}"
                            .replace("[", r"\[").replace("]", r"\]")):
