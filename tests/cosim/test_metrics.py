@@ -218,6 +218,14 @@ def test_lag_and_band_power_through_evaluate():
                                   MetricSpec(kind="band_power_db", a="q", band=(3.0, 6.0))])
     assert table["value"].iloc[0] == pytest.approx(0.092, abs=1e-6)
     assert table["unit"].tolist() == ["s", "dB re 1 rad^2"]
+    assert table["metric"].tolist() == ["lag", "band_power_db"]  # unnamed: the kind
+    # a frame that does not start at t = 0 (a loaded excerpt): the step is still 1 ms
+    late = df[df.index >= 5.0]
+    named = metrics.evaluate(late, [MetricSpec(name="delay", kind="lag", a="y", b="q")])
+    assert named["value"].iloc[0] == pytest.approx(0.092, abs=1e-6)
+    assert named["metric"].iloc[0] == "delay"
+    with pytest.raises(ValueError, match=r"rms: expected a 1-D signal, found shape \(2, 3\)"):
+        metrics.rms(np.zeros((2, 3)))
 
 
 def test_a_metric_that_cannot_be_computed_is_located():
