@@ -89,6 +89,16 @@ def test_quantities_parse_in_any_unit(x, pair):
                                                        abs=1e-300)
 
 
+@pytest.mark.parametrize("unit", [u for u in UNITS if u not in ("", "-")])
+def test_every_unit_parses_to_si(unit):
+    # each unit once, also those alone in their dimension (no other unit converts to them)
+    assert units.parse_quantity(f"2.5 {unit}") == pytest.approx(2.5 * DEFINITIONS[unit][1],
+                                                                rel=1e-15)
+    # without a space too, unless the unit starts with a digit ("4e-31/s" is ambiguous)
+    text = f"-4e-3{unit}" if not unit[0].isdigit() else f"-4e-3 {unit}"
+    assert units.parse_quantity(text, unit) == pytest.approx(-4e-3, rel=1e-15)
+
+
 @pytest.mark.parametrize("src,dst", OTHER[:: max(1, len(OTHER) // 150)])
 def test_different_quantities_do_not_convert(src, dst):
     with pytest.raises(UnitError) as err:
@@ -110,5 +120,10 @@ def test_undeclared_units_pass_and_durations_parse():
     with pytest.raises(UnitError, match=r"cannot convert 'Hz' \(frequency\) to 's' \(time\) "
                                         r"\(duration\)"):
         units.seconds("2 Hz", where="duration")
-    with pytest.raises(UnitError, match="expected a duration such as '4 ms'.*found 'soon'"):
+    with pytest.raises(UnitError, match=r"expected a duration such as '4 ms' or 0.004 "
+                                        r"\(duration\), found 'soon'"):
         units.seconds("soon", where="duration")
+    with pytest.raises(UnitError, match=r"or 0.004, found 'soon'"):
+        units.seconds("soon")
+    # a bare number in text is a number
+    assert units.parse_quantity("3.5") == 3.5 and units.parse_quantity("1e-3", "s") == 1e-3
