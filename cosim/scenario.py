@@ -130,6 +130,13 @@ class ReportSpec(_Strict):
     title: str | None = None
 
 
+class StudySpec(_Strict):
+    """A study over this scenario (cosim/study.py): its class path and parameters."""
+
+    kind: str = Field(description="class path of a cosim.study.Study subclass")
+    parameters: dict[str, Any] = Field(default_factory=dict)
+
+
 class Scenario(_Strict):
     """The typed scenario. Build it with :func:`load_scenario`; never from raw dicts."""
 
@@ -146,6 +153,8 @@ class Scenario(_Strict):
     master: MasterSpec = Field(default_factory=MasterSpec)
     metrics: list[MetricSpec] = Field(default_factory=list)
     report: ReportSpec = Field(default_factory=ReportSpec)
+    #: a study that runs this scenario as its episode (``exocosim run`` runs the study)
+    study: StudySpec | None = None
 
     @field_validator("components")
     @classmethod
@@ -329,7 +338,7 @@ def apply_overrides(data: dict, where: dict, overrides: list[str]) -> None:
                 if not isinstance(target, dict):
                     raise ScenarioError(Problem("--set", None, key, f"'{p}' is not a mapping"))
             target[parts[-1]] = value
-            where[tuple(parts)] = ("--set", None)
+            _relocate(where, tuple(parts))
             continue
         comp, rest = parts[0], ".".join(parts[1:])
         comps = data.get("components") or {}
@@ -342,10 +351,17 @@ def apply_overrides(data: dict, where: dict, overrides: list[str]) -> None:
             raise ScenarioError(Problem("--set", None, key, f"no component '{comp}'{hint}"))
         if rest in fields:
             comps[comp][rest] = value
-            where[("components", comp, rest)] = ("--set", None)
+            _relocate(where, ("components", comp, rest))
         else:
             comps[comp].setdefault("parameters", {})[rest] = value
-            where[("components", comp, "parameters", rest)] = ("--set", None)
+            _relocate(where, ("components", comp, "parameters", rest))
+
+
+def _relocate(where: dict, path: tuple) -> None:
+    """A value replaced by ``--set``: it and everything inside it now come from ``--set``."""
+    for key in [k for k in where if k[:len(path)] == path]:
+        del where[key]
+    where[path] = ("--set", None)
 
 
 def load_located(source: str | Path | dict, overrides: list[str] | None = None) -> Located:
