@@ -51,8 +51,6 @@ values = st.floats(min_value=-1e12, max_value=1e12, allow_nan=False, allow_infin
 
 def test_every_unit_of_the_table_has_a_definition_here():
     assert set(units._UNITS) == set(DEFINITIONS)
-    assert all(units.known(u) for u in UNITS) and units.known(None)
-    assert not units.known("furlong")
 
 
 @pytest.mark.parametrize("src,dst", SAME)

@@ -1,11 +1,12 @@
 """The signal FMUs stay inside the limits they declare, for any parameters and inputs
-(hypothesis): the human's |tau| <= tau_max_nm and |r1 - offset| <= amplitude (r1 inside the
-range when impaired), the tremor's |tau| <= amplitude_nm and |disturbance| <=
+(hypothesis): the human's |tau| <= tau_max_nm and |r1 - offset| <= amplitude (its target
+r_target inside the range when impaired), the tremor's |tau| <= amplitude_nm and |disturbance| <=
 dist_amplitude_nm at any time, the sensor's quantization error <= half a count."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -34,7 +35,8 @@ def test_human_torque_and_intention_stay_inside_their_limits(
         impaired, lo, width, scale):
     d = open_fmu(signal_fmu("human", "2.0"), name=f"h{seed}")
     d.setup({"seed": seed, "kp": kp, "ki": ki, "kd": kd, "tau_max_nm": tau_max, "law": law,
-             "stiffness_nm_per_rad": kp, "damping_nms_per_rad": kd,
+             "stiffness_nm_per_rad[1]": kp, "stiffness_nm_per_rad[2]": kp,
+             "damping_nms_per_rad[1]": kd, "damping_nms_per_rad[2]": kd,
              "amplitude[1]": amplitude[0], "amplitude[2]": amplitude[1],
              "offset[1]": offset[0], "offset[2]": offset[1], "impaired": impaired,
              "range_lo[1]": lo, "range_lo[2]": lo, "range_hi[1]": lo + width,
@@ -42,20 +44,24 @@ def test_human_torque_and_intention_stay_inside_their_limits(
     steps, h = 300, 4e-3
     q, qd = _wild(seed, steps, scale), _wild(seed + 1, steps, 10 * scale)
     out = run_fmu(d, {"q[1]": q[:, 0], "q[2]": q[:, 1], "qd[1]": qd[:, 0], "qd[2]": qd[:, 1]},
-                  ["tau[1]", "tau[2]", "r1[1]", "r1[2]"], h, steps)
+                  ["tau[1]", "tau[2]", "r1[1]", "r1[2]", "r_target[1]", "r_target[2]"], h,
+                  steps)
     d.close()
     assert np.all(np.isfinite(out))
     assert np.all(np.abs(out[:, :2]) <= tau_max * (1 + 1e-15))
-    r1 = out[:, 2:]
+    r1, target = out[:, 2:4], out[:, 4:]
     assert np.all(np.abs(r1 - np.array(offset)) <= np.array(amplitude) * (1 + 1e-12) + 1e-15)
     if impaired:
-        assert np.all(r1 >= lo - 1e-15) and np.all(r1 <= lo + width + 1e-15)
+        assert np.all(target >= lo - 1e-15) and np.all(target <= lo + width + 1e-15)
+    else:
+        assert np.array_equal(target, r1)
 
 
 @fixture_ok
 @given(seed=st.integers(0, 2**31 - 1), amplitude=st.floats(0.0, 5.0),
        dist_amplitude=st.floats(0.0, 5.0), f_lo=st.floats(0.5, 20.0), band=st.floats(0.5, 10.0),
-       drift=st.floats(0.0, 0.5), drift_rate=st.floats(0.0, 1.0), amp_ratio=st.floats(0.0, 1.0),
+       drift=st.floats(0.0, 0.5), drift_rate=st.just(0.0) | st.floats(1e-9, 1.0),
+       amp_ratio=st.floats(0.0, 1.0),
        amp_rate=st.floats(0.0, 1.0), harmonic=st.floats(0.0, 1.0),
        components=st.integers(1, 16), t0=st.floats(0.0, 1e5))
 def test_tremor_and_disturbance_stay_inside_their_amplitudes(
@@ -74,6 +80,18 @@ def test_tremor_and_disturbance_stay_inside_their_amplitudes(
     assert np.all(np.isfinite(out))
     assert np.all(np.abs(out[:, :2]) <= amplitude * (1 + 1e-12))
     assert np.all(np.abs(out[:, 2:]) <= dist_amplitude * (1 + 1e-12))
+
+
+@pytest.mark.xfail(strict=True, reason="qp.c: beta = depth / nu overflows to inf for a "
+                   "subnormal freq_drift_rate_hz, and the torque is NaN (reported to the lead; "
+                   "qp.c is not this branch's file)")
+def test_tremor_with_a_subnormal_drift_rate_is_finite(signal_fmu, open_fmu, run_fmu):
+    # found by the property test above before its rates were bounded below by 1e-9 Hz
+    d = open_fmu(signal_fmu("tremor", "2.0"))
+    d.setup({"seed": 0, "amplitude_nm": 0.1, "f_lo_hz": 1.0, "f_hi_hz": 3.0,
+             "freq_drift_hz": 1.0, "freq_drift_rate_hz": 2.225073858507203e-309})
+    out = run_fmu(d, {}, ["tau[1]", "tau[2]"], 1e-3, 10)
+    assert np.all(np.isfinite(out))
 
 
 @fixture_ok
