@@ -144,8 +144,10 @@ def test_band_power_of_white_noise_follows_parseval():
     ((3.0, 3.0), "must satisfy"),
 ])
 def test_band_power_bad_band_is_an_error(band, message):
-    with pytest.raises(ValueError, match=message):
+    # on a 10 s window: the scenario's band is wrong, not the window short
+    with pytest.raises(ValueError, match=message) as err:
         metrics.band_power_db(np.sin(T_WIN), DT, band)
+    assert not isinstance(err.value, metrics.WindowTooShort)
 
 
 # -- evaluate: element-wise pairing, windows, units ---------------------------------------
@@ -226,6 +228,8 @@ def test_lag_and_band_power_through_evaluate():
     assert named["metric"].iloc[0] == "delay"
     with pytest.raises(ValueError, match=r"rms: expected a 1-D signal, found shape \(2, 3\)"):
         metrics.rms(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match=r"rms: expected a 1-D signal, found shape \(\)"):
+        metrics.rms(np.float64(2.0))
 
 
 def test_a_metric_that_cannot_be_computed_is_located():
