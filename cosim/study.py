@@ -59,6 +59,7 @@ class Study:
         self.source = source
         self.overrides = list(overrides)
         self.name = name
+        self._seen: set = set()
 
     def run(self, out: Path, progress: bool | None = None) -> StudyResult:
         raise NotImplementedError(f"{type(self).__name__}.run is not implemented")
@@ -77,13 +78,35 @@ class Study:
         folder.mkdir(parents=True)
         return folder
 
-    def episode(self, overrides: list[str], out: Path, progress: bool | None = False) -> Any:
-        """Run the episode scenario once with the command line's overrides, then
-        ``overrides`` (``name=...``, ``duration=...`` and parameters alike), written as a run
-        folder under ``out``. Returns the :class:`cosim.api.Run`."""
+    def episode(self, overrides: list[str], out: Path, progress: bool | None = False,
+                source: str | Path | None = None) -> Any:
+        """Run the episode scenario (or another scenario file, ``source``, relative to the
+        study's file) once with the command line's overrides, then ``overrides``
+        (``name=...``, ``duration=...`` and parameters alike), written as a run folder under
+        ``out``. Returns the :class:`cosim.api.Run`."""
+        import logging
+
         from .api import run
 
-        return run(self.source, [*self.overrides, *overrides], out=out, progress=progress)
+        src = self.resolve(source) if source is not None else self.source
+        api_log = logging.getLogger("cosim.api")
+        key = repr(src)
+        quiet = key in self._seen         # the plan's warnings were shown for the first run
+        self._seen.add(key)
+        level = api_log.level
+        if quiet:
+            api_log.setLevel(logging.ERROR)
+        try:
+            return run(src, [*self.overrides, *overrides], out=out, progress=progress)
+        finally:
+            api_log.setLevel(level)
+
+    def resolve(self, path: str | Path) -> Path:
+        """A path named in the study's parameters, relative to the study's scenario file."""
+        path = Path(path)
+        if path.is_absolute() or isinstance(self.source, dict):
+            return path
+        return Path(self.source).parent / path
 
 
 def resolve_study(spec: dict[str, Any], where: str = "study") -> type[Study]:
