@@ -104,9 +104,10 @@ from pydantic import Field, field_validator, model_validator
 from cosim import kernels
 from cosim.block import Block, BlockParams, Input, Output, matrix, tunable
 from cosim.kernels import CompiledBackend
+from planners._svr_limits import MotionLimits, apply_limits
 from planners._svr_math import Arena, LagHistory, OnlineLSSVR, rbf_sqdist_matrix
 
-__all__ = ["SVRMotionPlanner", "SVRPlanner", "numba_available"]
+__all__ = ["MotionLimits", "SVRMotionPlanner", "SVRPlanner", "numba_available"]
 
 log = logging.getLogger(__name__)
 
@@ -155,7 +156,8 @@ class SVRMotionPlanner(CompiledBackend):
     KERNEL_PREPARE = staticmethod(_warm_up)
 
     def __init__(self, n_q: int, m: int, mu: int, c_Q: float, c_K: float, C_p: np.ndarray,
-                 c_s_hz: float, refine_every: int = 0, backend: Backend = "auto"):
+                 c_s_hz: float, refine_every: int = 0, backend: Backend = "auto",
+                 limits: MotionLimits | None = None):
         given = {"n_q": n_q, "m": m, "mu": mu, "c_Q": c_Q, "c_K": c_K, "c_s_hz": c_s_hz,
                  "refine_every": refine_every}
         low = {"n_q": 1, "m": 1, "mu": 1, "refine_every": 0}
@@ -171,7 +173,11 @@ class SVRMotionPlanner(CompiledBackend):
         self.c_Q, self.c_K, self.c_s = float(c_Q), float(c_K), float(c_s_hz)
         self.C_p = C_p.copy()
         self.refine_every = int(refine_every)
-        self._init_args = (n_q, m, mu, c_Q, c_K, C_p.copy(), c_s_hz, refine_every, backend)
+        self._init_args = (n_q, m, mu, c_Q, c_K, C_p.copy(), c_s_hz, refine_every, backend,
+                           limits)
+        self.limits = limits if limits is not None and limits.active else None
+        if self.limits is not None:
+            self._r_lo, self._r_hi, self._rd_max, self._rdd_max = self.limits.arrays(n_q)
         nb = self.use_backend(backend, "SVRMotionPlanner")
         W, nq = self.W, self.n_q
         depth = self.m + W + 1
@@ -227,7 +233,8 @@ class SVRMotionPlanner(CompiledBackend):
     # copy and pickle: the arrays are views into one arena (and into each other), which a
     # plain deepcopy or pickle would turn into separate copies; so rebuild, then set the state
     _STATE = {"": ("k", "_cur", "_pending", "_y_slot", "_last_add", "_run", "_usup_valid",
-                   "n_updates", "svr_enabled"),
+                   "n_updates", "svr_enabled", "limited", "fallback", "n_limited",
+                   "n_fallback"),
               "svr": ("n_active", "n_added", "_last_s"), "hist": ("t", "_p", "sums_time")}
 
     def __reduce__(self):
@@ -239,6 +246,8 @@ class SVRMotionPlanner(CompiledBackend):
         return (_rebuild_planner, (self._init_args, ints, arrays))
 
     def reset(self) -> None:
+        self.limited, self.fallback = False, 0.0  # a bound acted / the fallback's weight, last step
+        self.n_limited = self.n_fallback = 0
         self.hist.reset()
         for b in self._bufs:
             b[:] = 0.0
@@ -267,6 +276,13 @@ class SVRMotionPlanner(CompiledBackend):
     @property
     def window_full(self) -> bool:
         return self.svr.full
+
+    @property
+    def psi_max(self) -> float:
+        """The largest kernel value of the last prediction (0 while the window fills)."""
+        if not (self.svr_enabled and self.svr.n_active == self.W):
+            return 0.0
+        return float(self._kz[:self.W].max())
 
     @property
     def out(self) -> np.ndarray:
@@ -313,9 +329,14 @@ class SVRMotionPlanner(CompiledBackend):
             else:
                 gamma[:] = self._cpxi                      # impedance only (Fig. 3a-b)
             self._A.dot(st, self._next[1 - cur])           # Eq. (21)
+        if self.limits is not None:
+            self._limit(cur, xi)
         self._cur = 1 - cur
         self.k = j + 1
         return st
+
+    def _limit(self, cur: int, xi: np.ndarray) -> None:
+        apply_limits(self, cur, xi)
 
     def _steady(self, j: int, learn: bool) -> bool:
         """The window is full of consecutive samples, learning goes on, no refine, and the lag
@@ -472,6 +493,16 @@ class SVRPlannerParams(BlockParams):
     update: bool = tunable(True, description="False stops updating Theta and b (Figs. 6-7)")
     mode: Literal["svr", "impedance"] = tunable("svr", description="impedance: gamma = C_p xi")
     refine_every: int = Field(0, ge=0, description="0 = the paper; N: clean Pi^-1 every N steps")
+    r_min_rad: list[float] | None = Field(None, description="lower bound of r2 per coordinate "
+                                                            "(the joint's range of motion)")
+    r_max_rad: list[float] | None = Field(None, description="upper bound of r2 per coordinate")
+    rd_max_rad_s: float | list[float] | None = Field(None, description="bound on |r2_dot|")
+    rdd_max_rad_s2: float | list[float] | None = Field(None, description="bound on |gamma|")
+    kernel_floor: float = Field(0.0, ge=0.0, lt=1.0,
+                                description="the SVR term fades out as max(psi) falls from 1 to "
+                                            "this floor (gamma -> C_fb xi); 0 = off")
+    fallback_C_p: float | None = Field(None, gt=0.0, description="impedance gain C_fb of the "
+                                                                 "fallback (times I); None: C_p")
     backend: Backend = Field("auto", description="steady step compiled by numba or in numpy "
                                                  "(auto: numba when it imports)")
 
@@ -481,6 +512,29 @@ class SVRPlannerParams(BlockParams):
         if not np.all(np.isfinite(np.asarray(v, dtype=float))):
             raise ValueError(f"C_p must be finite, found {v!r}")
         return v
+
+    @model_validator(mode="after")
+    def _limits(self):
+        if (self.r_min_rad is None) != (self.r_max_rad is None):
+            raise ValueError("give both r_min_rad and r_max_rad, or neither")
+        for name in ("r_min_rad", "r_max_rad", "rd_max_rad_s", "rdd_max_rad_s2"):
+            v = getattr(self, name)
+            if v is not None and isinstance(v, list) and len(v) != self.n_q:
+                raise ValueError(f"{name} must have n_q = {self.n_q} entries, found {v}")
+            if v is not None and name.startswith("rd") and np.any(np.asarray(v) <= 0):
+                raise ValueError(f"{name} must be > 0, found {v}")
+        if self.r_min_rad is not None and not np.all(np.asarray(self.r_min_rad)
+                                                     < np.asarray(self.r_max_rad)):
+            raise ValueError(f"r_min_rad must be below r_max_rad, found {self.r_min_rad} and "
+                             f"{self.r_max_rad}")
+        return self
+
+    def motion_limits(self) -> MotionLimits:
+        def vec(v):
+            return None if v is None else tuple(np.broadcast_to(np.asarray(v, float),
+                                                                (self.n_q,)).tolist())
+        return MotionLimits(vec(self.r_min_rad), vec(self.r_max_rad), vec(self.rd_max_rad_s),
+                            vec(self.rdd_max_rad_s2), self.kernel_floor, self.fallback_C_p)
 
     @model_validator(mode="after")
     def _cp_shape(self):
@@ -517,7 +571,13 @@ class SVRPlanner(Block):
                 Output("rd", n, "rad/s", description="r2_dot"),
                 Output("rdd", n, "rad/s2", description="r2_ddot = gamma"),
                 Output("y", n, "rad/s2", description="newest y (Eq. (31))"),
-                Output("window_full", 1, "1", description="1 once the window is full")]
+                Output("window_full", 1, "1", description="1 once the window is full"),
+                Output("limited", 1, "1", description="1 when a bound on r2, r2_dot or gamma "
+                                                      "acted in this step"),
+                Output("fallback", 1, "1", description="weight of the fallback C_fb xi in gamma "
+                                                       "(0: the SVR term, 1: far from the window)"),
+                Output("psi_max", 1, "1", description="largest kernel value of psi (Eq. (40)) "
+                                                      "in this step; 0 before the window fills")]
 
     def setup(self) -> None:
         n = self.p.n_q
@@ -525,9 +585,12 @@ class SVRPlanner(Block):
         self.q, self.z_delta, self.xi = ins["q"], ins["z_delta"], ins["xi"]
         self.r, self.rd, self.rdd, self.y = outs["r"], outs["rd"], outs["rdd"], outs["y"]
         self.window_full = outs["window_full"]
+        self.limited, self.fallback = outs["limited"], outs["fallback"]
+        self.psi_max = outs["psi_max"]
         self.core = SVRMotionPlanner(n, self.p.m, self.p.mu, self.p.c_Q, self.p.c_K,
                                      matrix(self.p.C_p, n, "C_p"), 1.0 / self.period_s,
-                                     self.p.refine_every, self.p.backend)
+                                     self.p.refine_every, self.p.backend,
+                                     self.p.motion_limits())
         self.core.set_svr_enabled(self.p.mode == "svr")
 
     @property
@@ -552,6 +615,9 @@ class SVRPlanner(Block):
         self.y.v[:] = core.y_last
         self.window_full.v[0] = (1.0 if core.svr.n_active == core.W and core.svr_enabled
                                  else 0.0)
+        self.limited.v[0] = 1.0 if core.limited else 0.0
+        self.fallback.v[0] = core.fallback
+        self.psi_max.v[0] = core.psi_max
 
     def _not_finite(self, t: float) -> str:
         bad = [f"{p.name} = {p.v.tolist()}" for p in (self.q, self.z_delta, self.xi)
