@@ -8,16 +8,17 @@ from cosim.block import Block, BlockParams, Input, Output, tunable
 
 
 class DegGain(Block):
-    """y = k * u with u declared in degrees and y in radians-unaware degrees."""
+    """y = k * u with u and y declared in degrees (``unit``)."""
 
     class Params(BlockParams):
         k: float = tunable(1.0)
 
     period_s = 0.001
+    unit = "deg"
 
     @classmethod
     def ports(cls, p):
-        return [Input("u", 2, "deg"), Output("y", 2, "deg")]
+        return [Input("u", 2, cls.unit), Output("y", 2, cls.unit)]
 
     def setup(self) -> None:
         self.u = self.inputs["u"]
@@ -211,3 +212,9 @@ class Step2(Block):
     def step(self, t: float) -> None:
         self.y.v[0] = np.sin(5.0 * t)
         self.y.v[1] = 1.0 if t >= 0.05 else 0.0
+
+
+class RadGain(DegGain):
+    """y = k * u with u and y in rad (a DegGain output connected to it converts deg -> rad)."""
+
+    unit = "rad"
