@@ -21,12 +21,13 @@ FIG3 = Path(__file__).resolve().parents[2] / "scenarios" / "paper_a" / "fig3_svr
 LAB_MAP = {"q": ["-ulnar_deg", "flexion_deg"], "qd": ["-ulnar_rate", "flexion_rate"],
            "tau_human": ["-torque_ulnar", "torque_fe"]}
 
-#: the whole swap: an include and nine lines
+#: the whole swap: an include and ten lines
 SWAP = """include: {fig3}
 name: fig3_svr_lab_plant
 components:
   plant:
     fmu: {fmu}
+    parameters: null                 # ours (torque limit, range of motion); the lab's has its own
     contract: wrist
     map: {{q: [-ulnar_deg, flexion_deg], qd: [-ulnar_rate, flexion_rate],
           tau_human: [-torque_ulnar, torque_fe]}}
