@@ -21,16 +21,45 @@ SWAP = "plant.fmu=wrist_plant_native"
 pytestmark = pytest.mark.slow
 
 
+class _NativeExocosim:
+    """What the findings module sees as ``exocosim``: every simulate gets the override (its
+    cache of runs then holds native runs only); the runs are counted."""
+
+    runs: list[str] = []
+
+    def __getattr__(self, name: str):
+        return getattr(exocosim, name)
+
+    def simulate(self, source, overrides=None, **kwargs):
+        self.runs.append(str(source))
+        return exocosim.simulate(source, [*(overrides or []), SWAP], **kwargs)
+
+
 def _findings():
     spec = importlib.util.spec_from_file_location("paper_a_findings_with_native", FINDINGS)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    module.exocosim = _NativeExocosim()
     return module
 
 
+def _cases(module) -> list[tuple[str, dict]]:
+    """Every test of the findings module with each of its parametrizations."""
+    cases = []
+    for name, f in sorted(vars(module).items()):
+        if not (name.startswith("test_") and inspect.isfunction(f)):
+            continue
+        marks = [m for m in getattr(f, "pytestmark", []) if m.name == "parametrize"]
+        kwargs = [{}]
+        for m in marks:
+            arg, values = m.args[0], m.args[1]
+            kwargs = [{**k, arg: v} for k in kwargs for v in values]
+        cases += [(name, k) for k in kwargs]
+    return cases
+
+
 FINDINGS_MODULE = _findings()
-TESTS = sorted(n for n, f in vars(FINDINGS_MODULE).items()
-               if n.startswith("test_") and inspect.isfunction(f))
+CASES = _cases(FINDINGS_MODULE)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[p.stem for p in SCENARIOS])
@@ -46,18 +75,13 @@ def test_every_paper_a_scenario_runs_with_the_native_wrist(scenario):
     assert q.shape[0] == 2001 and abs(q).max() > 1e-4        # the wrist moves
 
 
-@pytest.mark.parametrize("name", TESTS)
-def test_paper_a_finding_holds_with_the_native_wrist(name, monkeypatch, request):
-    """The finding ``name`` of tests/evals/test_paper_a_findings.py, every run of it with the
-    native wrist (exocosim.simulate gets the override appended)."""
-    simulate = exocosim.simulate
-    runs: list[str] = []
-
-    def with_native(source, overrides=None, **kwargs):
-        runs.append(str(source))
-        return simulate(source, [*(overrides or []), SWAP], **kwargs)
-
-    monkeypatch.setattr(exocosim, "simulate", with_native)
+@pytest.mark.parametrize("name, kwargs", CASES,
+                         ids=[n + "".join(f"[{v}]" for v in k.values()) for n, k in CASES])
+def test_paper_a_finding_holds_with_the_native_wrist(name, kwargs, request):
+    """The finding ``name`` of tests/evals/test_paper_a_findings.py (with its parameters), every
+    run of it with the native wrist (the module's exocosim.simulate appends the override)."""
     test = getattr(FINDINGS_MODULE, name)
-    test(**{p: request.getfixturevalue(p) for p in inspect.signature(test).parameters})
-    assert runs, f"{name} ran no scenario through exocosim.simulate"
+    fixtures = {p: request.getfixturevalue(p) for p in inspect.signature(test).parameters
+                if p not in kwargs}
+    test(**kwargs, **fixtures)
+    assert _NativeExocosim.runs, "no finding ran a scenario"
