@@ -57,10 +57,9 @@ def study_class(scn, loc):  # noqa: ANN001, ANN201 - Scenario, Located -> type[S
     from .study import resolve_study
 
     try:
-        cls = resolve_study(scn.study.model_dump(), where="study")
+        cls = resolve_study(scn.study.model_dump())
     except ScenarioError as exc:
-        raise ScenarioError([loc.problem(("study", "kind"), str(exc).split(": ", 1)[-1])]
-                            ) from None
+        raise ScenarioError([loc.problem(("study", "kind"), exc.problems[0].message)]) from None
     try:
         cls.Params(**scn.study.parameters)
     except ValidationError as exc:

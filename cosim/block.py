@@ -88,13 +88,16 @@ class OldStyleBlockError(TypeError):
 
 
 def file_path(value: str, info: Any, what: str = "file", must_exist: bool = True) -> str:
-    """For a Params field validator: a file named by a scenario, relative to the scenario
-    file's folder (the ``base_dir`` the plan passes as validation context; the current folder
-    without one), returned absolute. A missing file is a ``ValueError`` naming it."""
+    """For a Params field validator: a file named by a scenario, relative to the folder of the
+    scenario file that sets it (an included file's own folder; the plan passes the folders as
+    validation context), or of the top scenario (``--set``), or the current folder without a
+    context; returned absolute. A missing file is a ``ValueError`` naming it."""
     from pathlib import Path
 
     path = Path(value).expanduser()
-    base = (getattr(info, "context", None) or {}).get("base_dir")
+    context = getattr(info, "context", None) or {}
+    base = context.get("field_dirs", {}).get(getattr(info, "field_name", None),
+                                             context.get("base_dir"))
     if not path.is_absolute() and base is not None:
         path = Path(base) / path
     if must_exist and not path.is_file():

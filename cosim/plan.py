@@ -426,9 +426,15 @@ class _Builder:
         """``cls.Params`` validated from ``values``; problems located at ``path`` plus the
         field, or (an event's value, ``event_field = (name,)``) at ``path`` with the field
         named in the message."""
+        # file parameters are taken relative to the file that sets them (cosim.block.file_path)
+        dirs = {}
+        for field in values:
+            file, _ = self.loc.where(path + (field,))
+            if file and not file.startswith(("<", "--set")):
+                dirs[field] = Path(file).parent
         try:
-            # file parameters are taken relative to the scenario file (cosim.block.file_path)
-            return cls.Params.model_validate(values, context={"base_dir": self.base_dir})
+            return cls.Params.model_validate(values, context={"base_dir": self.base_dir,
+                                                              "field_dirs": dirs})
         except ValidationError as exc:
             for loc_path, err in pydantic_errors(exc):
                 msg = err["msg"]

@@ -109,18 +109,19 @@ class Study:
         return Path(self.source).parent / path
 
 
-def resolve_study(spec: dict[str, Any], where: str = "study") -> type[Study]:
-    """The Study class a scenario's ``study.kind`` names (located errors otherwise)."""
+def resolve_study(spec: dict[str, Any]) -> type[Study]:
+    """The Study class a scenario's ``study.kind`` names (a ScenarioError saying why not; the
+    caller locates it)."""
     from .classpath import ClassPathError, resolve_class
 
     kind = spec.get("kind")
     if not isinstance(kind, str):
-        raise ScenarioError(f"{where}.kind: expected a class path such as "
+        raise ScenarioError(f"expected a class path such as "
                             f"'experiments.individualize.Individualization', found {kind!r}")
     try:
         cls = resolve_class(kind)
     except ClassPathError as exc:
-        raise ScenarioError(f"{where}.kind: {exc}") from None
+        raise ScenarioError(str(exc)) from None
     if not (isinstance(cls, type) and issubclass(cls, Study)):
-        raise ScenarioError(f"{where}.kind: '{kind}' is not a subclass of cosim.study.Study")
+        raise ScenarioError(f"'{kind}' is not a subclass of cosim.study.Study")
     return cls

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.block import Block, BlockParams, Input, Output, tunable
+from pydantic import ValidationInfo, field_validator
+
+from cosim.block import Block, BlockParams, Input, Output, file_path, tunable
 
 
 class DegGain(Block):
@@ -218,3 +220,26 @@ class RadGain(DegGain):
     """y = k * u with u and y in rad (a DegGain output connected to it converts deg -> rad)."""
 
     unit = "rad"
+
+
+class FileReader(Block):
+    """Outputs the number written in a text file named by a parameter (file_path)."""
+
+    class Params(BlockParams):
+        source: str
+
+        @field_validator("source")
+        @classmethod
+        def _file(cls, v: str, info: ValidationInfo) -> str:
+            return file_path(v, info, "number")
+
+    @classmethod
+    def ports(cls, p):
+        return [Output("x", 1, None)]
+
+    def setup(self) -> None:
+        self.x = self.outputs["x"]
+        self.value = float(open(self.p.source).read())
+
+    def step(self, t: float) -> None:
+        self.x.v[0] = self.value
