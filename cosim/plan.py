@@ -428,8 +428,8 @@ class _Builder:
         named in the message."""
         # file parameters are taken relative to the file that sets them (cosim.block.file_path)
         dirs = {}
-        for field in values:
-            file, _ = self.loc.where(path + (field,))
+        for name in values:
+            file, _ = self.loc.where(path + (name,))
             if file and not file.startswith(("<", "--set")):
                 dirs[field] = Path(file).parent
         try:

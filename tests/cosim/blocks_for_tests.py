@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 from pydantic import ValidationInfo, field_validator
 
 from cosim.block import Block, BlockParams, Input, Output, file_path, tunable
