@@ -431,7 +431,7 @@ class _Builder:
         for name in values:
             file, _ = self.loc.where(path + (name,))
             if file and not file.startswith(("<", "--set")):
-                dirs[field] = Path(file).parent
+                dirs[name] = Path(file).parent
         try:
             return cls.Params.model_validate(values, context={"base_dir": self.base_dir,
                                                               "field_dirs": dirs})
