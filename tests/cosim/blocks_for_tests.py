@@ -3,21 +3,23 @@
 from __future__ import annotations
 
 import numpy as np
+from pydantic import ValidationInfo, field_validator
 
-from cosim.block import Block, BlockParams, Input, Output, tunable
+from cosim.block import Block, BlockParams, Input, Output, file_path, tunable
 
 
 class DegGain(Block):
-    """y = k * u with u declared in degrees and y in radians-unaware degrees."""
+    """y = k * u with u and y declared in degrees (``unit``)."""
 
     class Params(BlockParams):
         k: float = tunable(1.0)
 
     period_s = 0.001
+    unit = "deg"
 
     @classmethod
     def ports(cls, p):
-        return [Input("u", 2, "deg"), Output("y", 2, "deg")]
+        return [Input("u", 2, cls.unit), Output("y", 2, cls.unit)]
 
     def setup(self) -> None:
         self.u = self.inputs["u"]
@@ -211,3 +213,32 @@ class Step2(Block):
     def step(self, t: float) -> None:
         self.y.v[0] = np.sin(5.0 * t)
         self.y.v[1] = 1.0 if t >= 0.05 else 0.0
+
+
+class RadGain(DegGain):
+    """y = k * u with u and y in rad (a DegGain output connected to it converts deg -> rad)."""
+
+    unit = "rad"
+
+
+class FileReader(Block):
+    """Outputs the number written in a text file named by a parameter (file_path)."""
+
+    class Params(BlockParams):
+        source: str
+
+        @field_validator("source")
+        @classmethod
+        def _file(cls, v: str, info: ValidationInfo) -> str:
+            return file_path(v, info, "number")
+
+    @classmethod
+    def ports(cls, p):
+        return [Output("x", 1, None)]
+
+    def setup(self) -> None:
+        self.x = self.outputs["x"]
+        self.value = float(open(self.p.source).read())
+
+    def step(self, t: float) -> None:
+        self.x.v[0] = self.value

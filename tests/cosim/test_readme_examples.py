@@ -21,12 +21,6 @@ README = ROOT / "README.md"
 BLOCK = re.compile(r"^```yaml\n(.*?)^```", re.S | re.M)
 
 
-#: examples known not to validate on main, by scenario name, with why (strict: a fix shows)
-KNOWN = {"fig3_svr_lab_plant": "scenarios/paper_a/common.yaml sets plant parameters "
-         "(torque_limit_nm, rom_*_rad) that the lab wrist does not have; "
-         "tests/cosim/test_swap_in.py fails the same way"}
-
-
 def examples() -> list[tuple[int, str]]:
     text = README.read_text()
     return [(text[:m.start()].count("\n") + 1, m.group(1)) for m in BLOCK.finditer(text)]
@@ -37,11 +31,7 @@ def test_the_readme_has_yaml_examples():
 
 
 @pytest.mark.parametrize("line, text", examples(), ids=lambda x: str(x)[:20])
-def test_a_readme_yaml_example_validates(tmp_path, monkeypatch, lab_wrist, request, line,
-                                         text):
-    for name, why in KNOWN.items():
-        if f"name: {name}" in text:
-            request.applymarker(pytest.mark.xfail(reason=why, strict=True))
+def test_a_readme_yaml_example_validates(tmp_path, monkeypatch, lab_wrist, line, text):
     (tmp_path / "scenarios").symlink_to(ROOT / "scenarios")
     lab = tmp_path / "lab"
     lab.mkdir()
