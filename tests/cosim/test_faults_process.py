@@ -146,8 +146,8 @@ def test_sigterm_and_ctrl_c_inside_a_pythonfmu_fmu_stop_at_the_tick(tmp_path, fa
 def test_ctrl_c_with_a_hung_c_fmu_ends_the_run_naming_the_call(tmp_path, faulty):
     proc, folder = start(tmp_path, scenario({"s": slow(faulty), "f": c_fmu(faulty, "hang", 0.5)},
                                             record=["s.y"]), "--grace", "1s")
-    wait_rows(folder, 300, proc)
-    time.sleep(1.5)  # the FMU hangs from t = 0.5 s: 2 ms of wall time per tick
+    wait_rows(folder, 200, proc)  # chunks of about 0.5 s: the second one ends near row 266
+    time.sleep(2.0)  # the FMU hangs from t = 0.5 s, about 0.6 s of wall time later
     proc.send_signal(signal.SIGINT)
     t0 = time.monotonic()
     rc, err = finish(proc, timeout_s=60)
