@@ -1,44 +1,78 @@
 """numba kernel: the MPC QP of planners/_mpc_qp.py solved by a structured primal-dual
 interior-point method (Mehrotra predictor-corrector) whose Newton systems are solved by a
-Riccati recursion over the horizon, as HPIPM does: O(N (2n+1)^3) per iteration instead of a
-sparse LDL of the whole KKT matrix.
+Riccati recursion over the horizon, as HPIPM does (O(N (2n+1)^3) per iteration instead of a
+sparse LDL of the whole KKT matrix), finished by an active-set polish that is accepted only
+when it passes the KKT conditions.
 
 Data: the decision vector z = [x_1 .. x_N, u_0 .. u_(N-1), eps_1 .. eps_N] and the inequality
 rows ``coef1 z[pos1] + coef2 z[pos2] <= h`` (pos2 = -1: one variable) are those of
 :class:`planners._mpc_qp.QPData`; the dynamics ``x_(i+1) = A x_i + B u_i + c``
 (Eq. (10)-(12), ``A = [[1, 0, dt g^T], [0, I, dt I], [0, 0, I]]``, ``B = [0; 0; dt I]``,
 ``c = [d_s, 0, 0]``) are applied by stage; the cost is ``1/2 z^T diag(Hd) z + f^T z``
-(Eq. (13)).
+(Eq. (13)). :func:`prepare` writes the per-solve entries of f and h (WY, s_safe).
 
 Method
 ------
-* Start: u = 0 rolled forward (so the iterate satisfies the dynamics exactly from then on),
-  slacks ``t = max(h - G z, 1)``, multipliers at the size of the cost gradient (lambda = 1
-  stalls: the first steps are blocked and mu grows to 1e10 before it falls).
-* Newton direction: an equality-constrained QP in dz with the homogeneous dynamics. The
-  barrier terms ``D = lambda / t`` are diagonal per variable except the soft rows
-  ``s_i - eps_i <= s_safe``, which couple s_i and eps_i; eps_i is eliminated per stage onto s_i
-  as ``Dc De / (Dc + De)`` (not ``Q_s + Dc - Dc^2 / (Dc + De)``, which cancels once the soft
-  bound is active and made H_uu indefinite at tight tolerances). What is left is an LQR
-  problem with diagonal stage weights: backward Riccati recursion, forward pass. Predictor and
-  corrector share the factorization.
+* Start: u = 0 rolled forward (the iterate then satisfies the dynamics exactly), slacks
+  ``t = max(h - G z, 1)``, multipliers at the size of the cost gradient.
+* Newton direction (:func:`_factor`, :func:`_solve`): an equality-constrained QP in dz with
+  the homogeneous dynamics and the diagonal weights ``Hd + G^T D G``. D is diagonal per
+  variable except the soft rows ``s_i - eps_i <= s_safe``, which couple s_i and eps_i; eps_i
+  is eliminated per stage onto s_i as ``Dc De / (Dc + De)`` (``Q_s + Dc - Dc^2 / (Dc + De)``
+  cancels once the soft bound is active). What is left is an LQR problem: backward Riccati
+  recursion (``P <- Q + A^T P A - Y^T Y`` with ``Y = L^-1 B^T P A``, ``L L^T = R + B^T P B``),
+  forward pass. Predictor and corrector share the factorization.
+* Polish (:func:`_polish`): once the gap is below ``POLISH_GAP`` (relative), the rows with
+  ``lambda > t`` are taken as the active set and the equality-constrained QP on them is solved
+  by the method of multipliers on the same Riccati recursion (penalty ``1/delta``, ``delta =
+  POLISH_DELTA``; each round is one back/forward pass). It is accepted when the inactive rows
+  hold and the active ones are met to ``1e-10 (1 + max |h|)`` and no multiplier is below
+  ``-1e-9 (1 + max |f|)``: the KKT conditions of the QP, so the result is its solution to
+  rounding (the interior-point iterate alone is only as accurate as its gap: R = 1e-2 makes
+  the cost flat along U, and a gap of 1e-8 relative leaves U up to 0.1 rad/s^2 off on an
+  episode's solves). A rejected polish (an active set not yet identified) costs one
+  factorization; the interior-point iterations go on.
 * Step: 0.995 of the largest that keeps t and lambda positive.
-* Stop when the gap ``t^T lambda <= tol max(1, |cost|)``, the inequality residual
-  ``<= tol (1 + max |h|)`` and the dual residual (the u- and eps-gradient of the Lagrangian
-  after the costates are eliminated by the adjoint recursion) ``<= tol`` times the size of the
-  cost gradient and of the multipliers.
+* Without an accepted polish the method stops as a plain interior-point method when the gap
+  ``t^T lambda <= tol max(1, |cost|)``, the inequality residual ``<= tol (1 + max |h|)`` and
+  the dual residual (u- and eps-gradient of the Lagrangian after the costates are eliminated
+  by the adjoint recursion) ``<= tol`` times the size of the cost gradient and multipliers.
 
-Status: 1 solved; 4 almost solved (an iterate met the gap and residual tests with the dual
-residual only within 1e-6, then 5 more iterations, the iteration limit or a numerical failure
-followed: that iterate is returned; at tol 1e-13 the dual residual stalls at rounding level
-in about 1 case of 5); 2 iteration limit (what an infeasible problem gives); 3 numerical
-failure.
+Status: 1 solved (polished, or the interior-point test); 4 almost solved (an iterate met the
+gap and residual tests with the dual residual only within 1e-6, then 5 more iterations, the
+iteration limit or a numerical failure followed: that iterate is returned); 2 iteration limit
+(what an infeasible problem gives); 3 numerical failure.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+#: relative gap below which the active-set polish is tried
+POLISH_GAP = 1e-4
+#: penalty 1/delta of the polish's method of multipliers, and its rounds
+POLISH_DELTA = 1e-7
+POLISH_ROUNDS = 3
+#: active-set corrections of one polish attempt
+POLISH_FIXES = 2
+#: iterations past the interior-point test at tol that still look for an accepted polish
+POLISH_EXTRA = 5
+#: the polish's acceptance: rows within POLISH_PTOL (1 + max |h|), multipliers >= -POLISH_DTOL
+POLISH_PTOL = 1e-10
+POLISH_DTOL = 1e-7
+
+
+@njit(cache=True)
+def prepare(WY, s_safe, soft_rows, f, h):  # noqa: ANN001, ANN201
+    """The per-solve data: f's state part = -2 WY^T (Eq. (13)), h of the soft rows = s_safe."""
+    n2, N = WY.shape
+    nx = n2 + 1
+    for i in range(N):
+        for r in range(n2):
+            f[i * nx + 1 + r] = -2.0 * WY[r, i]
+    for r in soft_rows:
+        h[r] = s_safe
 
 
 @njit(cache=True)
@@ -51,6 +85,17 @@ def _roll(x, u, g, dt, c0, n, out):  # noqa: ANN001, ANN202
     for j in range(n):
         out[1 + j] = x[1 + j] + dt * x[1 + n + j]
         out[1 + n + j] = x[1 + n + j] + dt * u[j]
+
+
+@njit(cache=True)
+def _roll_out(x0, z, g, dt, d_s, N, n):  # noqa: ANN001, ANN202
+    """The states of z from x0 and the inputs of z (Eq. (10)-(12))."""
+    nx = 2 * n + 1
+    iu0 = N * nx
+    _roll(x0, z[iu0:iu0 + n], g, dt, d_s, n, z[0:nx])
+    for i in range(1, N):
+        _roll(z[(i - 1) * nx:i * nx], z[iu0 + i * n:iu0 + (i + 1) * n], g, dt, d_s, n,
+              z[i * nx:(i + 1) * nx])
 
 
 @njit(cache=True)
@@ -81,125 +126,116 @@ def _gtw(w, pos1, coef1, pos2, coef2, out):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _apply_A(Mx, g, dt, n, out):  # noqa: ANN001, ANN202
-    """out = Mx A (Mx: (rows, nx)); A = I + dt E, E[0, v_j] = g_j, E[q_j, v_j] = 1."""
-    rows = Mx.shape[0]
-    for r in range(rows):
-        for c in range(Mx.shape[1]):
-            out[r, c] = Mx[r, c]
-        for j in range(n):
-            out[r, 1 + n + j] += dt * (g[j] * Mx[r, 0] + Mx[r, 1 + j])
+def workspace(N, n, M):  # noqa: ANN001, ANN201
+    """The arrays :func:`_factor` and :func:`_solve` work in (N stages, n joints, M rows)."""
+    nx = 2 * n + 1
+    nv = N * (nx + n + 1)
+    return (np.empty(nv), np.empty(nv), np.empty(N), np.empty(M), np.empty((nx, nx)),
+            np.empty((nx, nx)), np.empty((n, nx)), np.empty((N, n, nx)), np.empty((N, n, n)),
+            np.empty((N, n, nx)), np.empty(nx), np.empty(nx), np.empty((N, n)), np.empty(nx),
+            np.empty(nx))
 
 
 @njit(cache=True)
-def _apply_At(Mx, g, dt, n, out):  # noqa: ANN001, ANN202
-    """out = A^T Mx (Mx: (nx, cols)): rows v_j gain dt (g_j Mx[0] + Mx[q_j])."""
-    for r in range(Mx.shape[0]):
-        for c in range(Mx.shape[1]):
-            out[r, c] = Mx[r, c]
-    for j in range(n):
-        for c in range(Mx.shape[1]):
-            out[1 + n + j, c] += dt * (g[j] * Mx[0, c] + Mx[1 + j, c])
-
-
-@njit(cache=True)
-def _chol(Aa, L):  # noqa: ANN001, ANN202
-    """L L^T = Aa (small, dense); False when a pivot is not positive."""
-    m = Aa.shape[0]
-    for i in range(m):
-        for j in range(i + 1):
-            acc = Aa[i, j]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            if i == j:
-                if not acc > 0.0:
-                    return False
-                L[i, i] = np.sqrt(acc)
-            else:
-                L[i, j] = acc / L[j, j]
-        for j in range(i + 1, m):
-            L[i, j] = 0.0
+def _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):  # noqa: ANN001, ANN202
+    """The weights ``Hd + G^T D G`` by variable (eps eliminated onto s) and the Riccati
+    factorization of the LQR problem they define, into ``work``. False: a pivot failed."""
+    nx = 2 * n + 1
+    iu0, ie0 = N * nx, N * nx + N * n
+    H, _, Hse, _, P, PA, Y, Hux, Luu, Kst, _, _, _, _, _ = work
+    for v in range(H.size):
+        H[v] = Hd[v]
+    Hse[:] = 0.0
+    for r in range(pos1.size):
+        if pos2[r] < 0:
+            H[pos1[r]] += D[r]
+        else:                                   # a soft row (coefficients +-1): s and eps
+            Hse[pos2[r] - ie0] += coef1[r] * coef2[r] * D[r]
+    for i in range(N):
+        # eps_i onto s_i: H_ss - Hse^2 / H_ee with H_ee = Dc + De, as Dc De / (Dc + De)
+        Dc = abs(Hse[i])
+        He = Dc + H[ie0 + i]
+        if not He > 0.0:
+            return False
+        H[i * nx] += Dc * H[ie0 + i] / He
+        H[ie0 + i] = He
+    P[:, :] = 0.0
+    for r in range(nx):
+        P[r, r] = H[(N - 1) * nx + r]
+    for i in range(N - 1, -1, -1):               # stage i: u_i, P = value Hessian of x_(i+1)
+        for r in range(nx):                                        # PA = P A
+            for c in range(nx):
+                PA[r, c] = P[r, c]
+            for j in range(n):
+                PA[r, 1 + n + j] += dt * (g[j] * P[r, 0] + P[r, 1 + j])
+        L = Luu[i]
+        for a in range(n):                     # H_ux = B^T P A, H_uu = R + B^T P B (lower)
+            for c in range(nx):
+                Hux[i, a, c] = dt * PA[1 + n + a, c]
+            for b in range(a + 1):
+                L[a, b] = dt * dt * P[1 + n + a, 1 + n + b]
+            L[a, a] += H[iu0 + i * n + a]
+        for a in range(n):                                         # Cholesky, in place
+            for b in range(a + 1):
+                acc = L[a, b]
+                for k in range(b):
+                    acc -= L[a, k] * L[b, k]
+                if a == b:
+                    if not acc > 0.0:
+                        return False
+                    L[a, a] = np.sqrt(acc)
+                else:
+                    L[a, b] = acc / L[b, b]
+            for b in range(a + 1, n):
+                L[a, b] = 0.0
+        for c in range(nx):                 # Y = L^-1 H_ux, K = -L^-T Y = -H_uu^-1 H_ux
+            for a in range(n):
+                acc = Hux[i, a, c]
+                for k in range(a):
+                    acc -= L[a, k] * Y[k, c]
+                Y[a, c] = acc / L[a, a]
+            for a in range(n - 1, -1, -1):
+                acc = Y[a, c]
+                for k in range(a + 1, n):
+                    acc += L[k, a] * Kst[i, k, c]
+                Kst[i, a, c] = -acc / L[a, a]
+        if i >= 1:                                  # P <- Q_i + A^T P A - Y^T Y
+            for r in range(nx):
+                for c in range(r, nx):
+                    acc = PA[r, c]
+                    if r > n:
+                        acc += dt * (g[r - 1 - n] * PA[0, c] + PA[r - n, c])
+                    for a in range(n):
+                        acc -= Y[a, r] * Y[a, c]
+                    P[r, c] = acc
+                    P[c, r] = acc
+                P[r, r] += H[(i - 1) * nx + r]
     return True
 
 
 @njit(cache=True)
-def _chol_solve(L, y):  # noqa: ANN001, ANN202
-    """y <- (L L^T)^-1 y in place (L lower triangular, small)."""
-    m = y.size
-    for i in range(m):
-        acc = y[i]
-        for j in range(i):
-            acc -= L[i, j] * y[j]
-        y[i] = acc / L[i, i]
-    for i in range(m - 1, -1, -1):
-        acc = y[i]
-        for j in range(i + 1, m):
-            acc -= L[j, i] * y[j]
-        y[i] = acc / L[i, i]
-
-
-@njit(cache=True)
-def _newton(t, lam, rp, rc, grad, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, dz, dt_, dl,
-            work, store):  # noqa: ANN001, ANN202
-    """The Newton direction for complementarity residual ``rc`` into dz, dt_, dl. ``work``
-    holds the factorization (recomputed when ``store``). False: a pivot failed."""
+def _solve(b, g, dt, N, n, work, dz):  # noqa: ANN001, ANN202
+    """dz solving the factorized system with right-hand side ``b`` (overwritten): the
+    minimizer of ``1/2 dz^T H dz - b^T dz`` on the homogeneous dynamics."""
     nx = 2 * n + 1
     iu0, ie0 = N * nx, N * nx + N * n
-    H, b, Hse, w, P, PA, AtPA, Hux, Luu, Kst, p, tmp, k, xp, xn = work
-    M = pos1.size
-    for r in range(M):
-        w[r] = -(lam[r] * rp[r] - rc[r]) / t[r]
-    for v in range(dz.size):
-        b[v] = -grad[v]
-    _gtw(w, pos1, coef1, pos2, coef2, b)
-    if store:
-        for v in range(dz.size):
-            H[v] = Hd[v]
-        Hse[:] = 0.0
-        for r in range(M):
-            D = lam[r] / t[r]
-            if pos2[r] < 0:
-                H[pos1[r]] += D
-            else:                                 # a soft row (coefficients +-1): s and eps
-                Hse[pos2[r] - ie0] += coef1[r] * coef2[r] * D
-        for i in range(N):
-            # eliminate eps_i onto s_i: H_ss - Hse^2 / H_ee with H_ee = Dc + De, written as
-            # Dc De / (Dc + De) so that it does not cancel when Dc is large (an active bound)
-            Dc = abs(Hse[i])
-            De = H[ie0 + i]
-            H[ie0 + i] = Dc + De
-            H[i * nx] += Dc * De / (Dc + De)
+    H, _, Hse, _, _, _, _, Hux, Luu, Kst, p, tmp, k, xp, xn = work
     for i in range(N):
         b[i * nx] -= Hse[i] * b[ie0 + i] / H[ie0 + i]
-    # backward Riccati recursion; stage i has u_i and the value function (P, p) of x_(i+1)
     for r in range(nx):
         p[r] = -b[(N - 1) * nx + r]
-    if store:
-        P[:, :] = 0.0
-        for r in range(nx):
-            P[r, r] = H[(N - 1) * nx + r]
     for i in range(N - 1, -1, -1):
-        if store:
-            _apply_A(P, g, dt, n, PA)                              # P A
-            for a in range(n):
-                for c in range(nx):
-                    Hux[i, a, c] = dt * PA[1 + n + a, c]           # B^T P A
-                for c in range(n):
-                    tmp[c] = dt * dt * P[1 + n + a, 1 + n + c]     # B^T P B
-                for c in range(n):
-                    Kst[i, a, c] = tmp[c]                          # scratch for H_uu
-                Kst[i, a, a] += H[iu0 + i * n + a]
-            if not _chol(Kst[i, :, :n], Luu[i]):
-                return False
-            for c in range(nx):                                    # K = -H_uu^-1 H_ux
-                for a in range(n):
-                    tmp[a] = Hux[i, a, c]
-                _chol_solve(Luu[i], tmp[:n])
-                for a in range(n):
-                    Kst[i, a, c] = -tmp[a]
-        for a in range(n):                                         # k = -H_uu^-1 h_u
-            k[i, a] = b[iu0 + i * n + a] - dt * p[1 + n + a]
-        _chol_solve(Luu[i], k[i])
+        L = Luu[i]
+        for a in range(n):                                 # k = H_uu^-1 (b_u - B^T p)
+            acc = b[iu0 + i * n + a] - dt * p[1 + n + a]
+            for c in range(a):
+                acc -= L[a, c] * k[i, c]
+            k[i, a] = acc / L[a, a]
+        for a in range(n - 1, -1, -1):
+            acc = k[i, a]
+            for c in range(a + 1, n):
+                acc -= L[c, a] * k[i, c]
+            k[i, a] = acc / L[a, a]
         if i >= 1:
             _at(p, g, dt, n, tmp)
             for r in range(nx):
@@ -207,18 +243,7 @@ def _newton(t, lam, rp, rc, grad, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, dz,
                 for a in range(n):
                     acc += Hux[i, a, r] * k[i, a]
                 p[r] = acc
-            if store:                                              # P <- Q + A^T P A + H_ux^T K
-                _apply_At(PA, g, dt, n, AtPA)
-                for r in range(nx):
-                    for c in range(r, nx):
-                        acc = AtPA[r, c]
-                        for a in range(n):
-                            acc += Hux[i, a, r] * Kst[i, a, c]
-                        P[r, c] = acc
-                        P[c, r] = acc
-                    P[r, r] += H[(i - 1) * nx + r]
-    # forward pass from dx_0 = 0
-    xp[:] = 0.0
+    xp[:] = 0.0                                                    # forward pass, dx_0 = 0
     for i in range(N):
         for a in range(n):
             acc = k[i, a]
@@ -231,11 +256,107 @@ def _newton(t, lam, rp, rc, grad, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, dz,
             xp[r] = xn[r]
     for i in range(N):
         dz[ie0 + i] = (b[ie0 + i] - Hse[i] * dz[i * nx]) / H[ie0 + i]
+
+
+@njit(cache=True)
+def _newton(t, lam, rp, rc, grad, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, dz, dt_, dl,
+            work, store):  # noqa: ANN001, ANN202
+    """The Newton direction for complementarity residual ``rc`` into dz, dt_, dl. ``work``
+    holds the factorization (recomputed when ``store``). False: a pivot failed."""
+    b, D, w = work[1], work[3], work[3]
+    M = pos1.size
+    if store:
+        for r in range(M):
+            D[r] = lam[r] / t[r]
+        if not _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):
+            return False
+    # D is not needed after the factorization: its buffer takes w
+    for r in range(M):
+        w[r] = -(lam[r] * rp[r] - rc[r]) / t[r]
+    for v in range(dz.size):
+        b[v] = -grad[v]
+    _gtw(w, pos1, coef1, pos2, coef2, b)
+    _solve(b, g, dt, N, n, work, dz)
     _gz(dz, pos1, coef1, pos2, coef2, dt_)
     for r in range(M):
         dt_[r] = -rp[r] - dt_[r]
         dl[r] = -(rc[r] + lam[r] * dt_[r]) / t[r]
     return True
+
+
+@njit(cache=True)
+def _polish(z, t, lam, f, h, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work, zp, mult,
+            r, dz, active):  # noqa: ANN001, ANN202
+    """The QP with the rows ``lam > t`` as equalities, by the method of multipliers from the
+    iterate ``z`` (on the dynamics), into ``zp`` with the multipliers ``mult``; ``r``, ``dz``
+    and ``active`` are scratch. A result that fails the KKT conditions (module docstring)
+    moves its violated rows into the active set and its negative multipliers out, and is
+    solved again, up to POLISH_FIXES times. Returns the factorizations made, negative when
+    the result is rejected."""
+    M = pos1.size
+    D = work[3]
+    for q in range(M):
+        active[q] = lam[q] > t[q]
+        mult[q] = lam[q] if active[q] else 0.0
+    for k in range(1, 2 + POLISH_FIXES):
+        for q in range(M):
+            D[q] = 1.0 / POLISH_DELTA if active[q] else 0.0
+        if not _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):
+            return -k
+        zp[:] = z
+        _multipliers(zp, mult, D, f, h, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work, r, dz)
+        if _kkt_fix(zp, mult, active, h, pos1, coef1, pos2, coef2, r):
+            return k
+    return -(1 + POLISH_FIXES)
+
+
+@njit(cache=True)
+def _multipliers(zp, mult, D, f, h, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work, r,
+                 dz):  # noqa: ANN001, ANN202
+    """POLISH_ROUNDS rounds of the method of multipliers on the rows with D > 0: each
+    minimizes the augmented Lagrangian on the dynamics (one exact Newton step), then
+    ``mult += (G z - h) / delta``."""
+    M = pos1.size
+    b = work[1]
+    for _ in range(POLISH_ROUNDS):
+        _gz(zp, pos1, coef1, pos2, coef2, r)
+        for q in range(M):                       # -w, w = mult + (G z - h) / delta
+            r[q] = -(mult[q] + (r[q] - h[q]) * D[q])
+        for v in range(zp.size):
+            b[v] = -(Hd[v] * zp[v] + f[v])
+        _gtw(r, pos1, coef1, pos2, coef2, b)
+        _solve(b, g, dt, N, n, work, dz)
+        for v in range(zp.size):
+            zp[v] += dz[v]
+        _gz(zp, pos1, coef1, pos2, coef2, r)
+        for q in range(M):
+            mult[q] += (r[q] - h[q]) * D[q]
+
+
+@njit(cache=True)
+def _kkt_fix(zp, mult, active, h, pos1, coef1, pos2, coef2, r):  # noqa: ANN001, ANN202
+    """True when the polished point is primal feasible with the active rows met and no
+    multiplier negative (stationarity holds by construction of the last round); otherwise
+    the active set is corrected in place for the next try."""
+    _gz(zp, pos1, coef1, pos2, coef2, r)
+    hmax = 0.0
+    for q in range(h.size):
+        hmax = max(hmax, abs(h[q]))
+    ptol = POLISH_PTOL * (1.0 + hmax)
+    ok = True
+    for q in range(h.size):
+        res = r[q] - h[q]
+        if active[q]:
+            if abs(res) > ptol:
+                ok = False
+            if mult[q] < -POLISH_DTOL:
+                ok = False
+                active[q] = False
+                mult[q] = 0.0
+        elif res > ptol:
+            ok = False
+            active[q] = True
+    return ok
 
 
 @njit(cache=True)
@@ -250,54 +371,71 @@ def _max_step(t, dt_, lam, dl):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def solve_qp(x0, g, d_s, f, h, Hd, pos1, coef1, pos2, coef2, dt, N, n, tol, max_iter,
-             z):  # noqa: ANN001, ANN201
-    """Solve the QP; ``z`` receives the solution. Returns (status, iterations)."""
-    nx = 2 * n + 1
-    iu0, ie0 = N * nx, N * nx + N * n
-    nv = z.size
-    M = pos1.size
-    # initial point: u = 0 rolled forward, eps 1 above the score's violation
+def _start(x0, g, d_s, f, h, Hd, pos1, coef1, pos2, coef2, dt, N, n, z, t, lam, gz):  # noqa: ANN001, ANN202
+    """u = 0 rolled forward, eps 1 above the score's violation, t = max(h - G z, 1), the
+    multipliers at the size of the cost gradient (lambda = 1 stalls: the first steps are
+    blocked and mu grows to 1e10 before it falls)."""
+    ie0 = N * (2 * n + 1) + N * n
     z[:] = 0.0
-    xprev = x0.copy()
-    xn = np.empty(nx)
-    zero_u = np.zeros(n)
-    for i in range(N):
-        _roll(xprev, zero_u, g, dt, d_s, n, xn)
-        z[i * nx:(i + 1) * nx] = xn
-        xprev[:] = xn
-    gz = np.empty(M)
+    _roll_out(x0, z, g, dt, d_s, N, n)
     _gz(z, pos1, coef1, pos2, coef2, gz)
-    for r in range(M):                      # eps enters only the soft rows: raise it there
+    for r in range(pos1.size):              # eps enters only the soft rows: raise it there
         if pos2[r] >= 0 and h[r] - gz[r] < 1.0:
             z[pos2[r]] = max(z[pos2[r]], gz[r] - h[r] + 1.0)
-    z[ie0:] = np.maximum(z[ie0:], 1.0)
+    for v in range(ie0, z.size):
+        z[v] = max(z[v], 1.0)
     _gz(z, pos1, coef1, pos2, coef2, gz)
-    t = np.maximum(h - gz, 1.0)
-    lam0 = 1.0                                 # multipliers on the scale of the cost gradient
-    for v in range(nv):
+    lam0 = 1.0
+    for v in range(z.size):
         lam0 = max(lam0, abs(Hd[v] * z[v] + f[v]))
-    lam = np.full(M, lam0)
-    work = (np.empty(nv), np.empty(nv), np.empty(N), np.empty(M), np.empty((nx, nx)),
-            np.empty((nx, nx)), np.empty((nx, nx)), np.empty((N, n, nx)), np.empty((N, n, n)),
-            np.empty((N, n, nx)), np.empty(nx), np.empty(nx), np.empty((N, n)), np.empty(nx),
-            np.empty(nx))
-    grad = np.empty(nv)
-    rp = np.empty(M)
-    rc = np.empty(M)
-    dz = np.empty(nv)
-    dta = np.empty(M)
-    dla = np.empty(M)
-    dtc = np.empty(M)
-    dlc = np.empty(M)
-    pi = np.empty(nx)
-    pin = np.empty(nx)
+    for r in range(pos1.size):
+        t[r] = max(h[r] - gz[r], 1.0)
+        lam[r] = lam0
+
+
+@njit(cache=True)
+def _dual_residual(grad, g, dt, N, n, pi, pin):  # noqa: ANN001, ANN202
+    """max |u- and eps-gradient of the Lagrangian| with the costates eliminated by the
+    adjoint recursion."""
+    nx = 2 * n + 1
+    iu0, ie0 = N * nx, N * nx + N * n
+    rd = 0.0
+    for r in range(nx):
+        pi[r] = -grad[(N - 1) * nx + r]
+    for i in range(N - 1, -1, -1):
+        for a in range(n):
+            rd = max(rd, abs(grad[iu0 + i * n + a] - dt * pi[1 + n + a]))
+        rd = max(rd, abs(grad[ie0 + i]))
+        if i >= 1:
+            _at(pi, g, dt, n, pin)
+            for r in range(nx):
+                pi[r] = pin[r] - grad[(i - 1) * nx + r]
+    return rd
+
+
+@njit(cache=True)
+def solve_qp(x0, g, d_s, f, h, Hd, pos1, coef1, pos2, coef2, dt, N, n, tol, max_iter,
+             z):  # noqa: ANN001, ANN201
+    """Solve the QP; ``z`` receives the solution. Returns (status, iterations, polishes)."""
+    nx = 2 * n + 1
+    nv, M = z.size, pos1.size
+    t, lam, gz = np.empty(M), np.empty(M), np.empty(M)
+    _start(x0, g, d_s, f, h, Hd, pos1, coef1, pos2, coef2, dt, N, n, z, t, lam, gz)
+    work = workspace(N, n, M)
+    grad, dz, zp = np.empty(nv), np.empty(nv), np.empty(nv)
+    rp, rc, dta, dla, dtc, dlc = (np.empty(M), np.empty(M), np.empty(M), np.empty(M),
+                                  np.empty(M), np.empty(M))
+    mult, scratch = np.empty(M), np.empty(M)
+    tried, act = np.zeros(M, dtype=np.bool_), np.zeros(M, dtype=np.bool_)
+    pi, pin = np.empty(nx), np.empty(nx)
     hmax = 0.0
     for r in range(M):
         hmax = max(hmax, abs(h[r]))
     almost = False
     almost_at = 0
     z_almost = np.empty(nv)
+    polishes = 0
+    met = 0
     it = 0
     for it in range(1, max_iter + 1):
         cost = 0.0
@@ -316,35 +454,42 @@ def solve_qp(x0, g, d_s, f, h, Hd, pos1, coef1, pos2, coef2, dt, N, n, tol, max_
             rp[r] = gz[r] + t[r] - h[r]
             rpmax = max(rpmax, abs(rp[r]))
             mu += t[r] * lam[r]
-        mu /= M
-        # dual residual: costates by the adjoint recursion, then the u- and eps-gradients
-        rd = 0.0
-        for r in range(nx):
-            pi[r] = -grad[(N - 1) * nx + r]
-        for i in range(N - 1, -1, -1):
-            for a in range(n):
-                rd = max(rd, abs(grad[iu0 + i * n + a] - dt * pi[1 + n + a]))
-            rd = max(rd, abs(grad[ie0 + i]))
-            if i >= 1:
-                _at(pi, g, dt, n, pin)
-                for r in range(nx):
-                    pi[r] = pin[r] - grad[(i - 1) * nx + r]
+        rd = _dual_residual(grad, g, dt, N, n, pi, pin)
         if not (np.isfinite(mu) and np.isfinite(rd) and np.isfinite(rpmax)):
-            return _fallback(almost, z, z_almost, 3), it
-        gap_ok = mu * M <= tol * max(1.0, abs(cost)) and rpmax <= tol * (1.0 + hmax)
+            return _fallback(almost, z, z_almost, 3), it, polishes
+        size = max(1.0, abs(cost))
+        if mu <= POLISH_GAP * size and rpmax <= POLISH_GAP * (1.0 + hmax):
+            changed = False
+            for r in range(M):
+                a = lam[r] > t[r]
+                if a != tried[r]:
+                    changed = True
+                tried[r] = a
+            if changed:                 # a new active set: try it (a rejected one costs a
+                done = _polish(z, t, lam, f, h, Hd, pos1, coef1, pos2, coef2, g, dt, N, n,
+                               work, zp, mult, scratch, dz, act)
+                polishes += abs(done)   # factorization and is not tried again)
+                if done > 0:
+                    z[:] = zp
+                    return 1, it, polishes
+        mu /= M
+        gap_ok = mu * M <= tol * size and rpmax <= tol * (1.0 + hmax)
         if gap_ok and rd <= tol * scale:
-            return 1, it
+            if met == 0:
+                met = it
+            if it - met >= POLISH_EXTRA or mu == 0.0:     # no polish accepted: the iterate
+                return 1, it, polishes
         if gap_ok and rd <= 1e-6 * scale and not almost:           # keep a reduced solution
             almost = True
             almost_at = it
             z_almost[:] = z
         if almost and it - almost_at >= 5:          # the dual residual stalls at rounding level
-            return _fallback(almost, z, z_almost, 2), it
+            return _fallback(almost, z, z_almost, 2), it, polishes
         for r in range(M):                                          # predictor (affine)
             rc[r] = t[r] * lam[r]
         if not _newton(t, lam, rp, rc, grad, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, dz,
                        dta, dla, work, True):
-            return _fallback(almost, z, z_almost, 3), it
+            return _fallback(almost, z, z_almost, 3), it, polishes
         alpha = _max_step(t, dta, lam, dla)
         mu_aff = 0.0
         for r in range(M):
@@ -360,7 +505,7 @@ def solve_qp(x0, g, d_s, f, h, Hd, pos1, coef1, pos2, coef2, dt, N, n, tol, max_
         for r in range(M):
             t[r] += step * dtc[r]
             lam[r] += step * dlc[r]
-    return _fallback(almost, z, z_almost, 2), it
+    return _fallback(almost, z, z_almost, 2), it, polishes
 
 
 @njit(cache=True)

@@ -97,6 +97,7 @@ class QPData:
                                dtype=np.int64).reshape(max(N - 1, 0), n)
         self.b = np.concatenate([np.zeros(self.n_eq), b_in])
         self._s_rows = np.asarray(self._s_rows)
+        self.soft_rows = self._s_rows - self.n_eq                   # the same rows of h
         p = np.zeros(self.n_var)
         p[: N * nx] = np.tile(2.0 * np.asarray(w_state), N)
         p[self._iu0:self._ie0] = np.tile(2.0 * np.asarray(w_input), N)
@@ -187,14 +188,15 @@ class RiccatiQP:
     def __init__(self, data: QPData, kernel: ModuleType, tol: float, max_iter: int = 60):
         self.data, self.kernel, self.tol, self.max_iter = data, kernel, tol, max_iter
         self.z = np.zeros(data.n_var)
-        self.iterations = 0
+        #: interior-point iterations and polish attempts of the last solve
+        self.iterations = self.polishes = 0
 
     def solve(self, x0: np.ndarray, g: np.ndarray, d_s: float, WY: np.ndarray,
               s_safe: float) -> tuple[str, np.ndarray | None]:
-        d = self.data
-        d.update(x0, g, d_s, WY, s_safe)
-        code, self.iterations = self.kernel.solve_qp(
-            x0, g, float(d_s), d.c, d.h, d.P_diag, d.pos1, d.coef1, d.pos2, d.coef2, d.dt,
+        d, k = self.data, self.kernel
+        k.prepare(WY, s_safe, d.soft_rows, d.c, d.h)     # only f and h change (module doc)
+        code, self.iterations, self.polishes = k.solve_qp(
+            x0, g, d_s, d.c, d.h, d.P_diag, d.pos1, d.coef1, d.pos2, d.coef2, d.dt,
             d.N, d.n, self.tol, self.max_iter, self.z)
         status = self.STATUS[code]
         return (status, self.z.copy()) if status in OK_STATUSES else (status, None)

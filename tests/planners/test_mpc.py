@@ -96,10 +96,7 @@ def test_riccati_newton_direction_equals_the_dense_kkt_solve(promp):
     rp = G @ z + t - d.h
     rc = t * lam - 0.7
     grad = d.P_diag * z + d.c + G.T @ lam
-    work = (np.empty(nv), np.empty(nv), np.empty(N), np.empty(M), np.empty((nx, nx)),
-            np.empty((nx, nx)), np.empty((nx, nx)), np.empty((N, n, nx)), np.empty((N, n, n)),
-            np.empty((N, n, nx)), np.empty(nx), np.empty(nx), np.empty((N, n)), np.empty(nx),
-            np.empty(nx))
+    work = _mpc_ipm.workspace(N, n, M)
     dz, dt_, dl = np.empty(nv), np.empty(M), np.empty(M)
     A_eq = d.A[:d.n_eq].toarray()
     KKT = np.block([[np.diag(d.P_diag) + G.T @ ((lam / t)[:, None] * G), A_eq.T],
