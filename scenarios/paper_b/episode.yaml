@@ -12,13 +12,15 @@ duration: 8 s
 components:
   human:
     parameters:
-      # the impaired wearer: a stiffer arm (spasticity, assumed) that wants a smaller, shifted
-      # reach, with extra damping (the paper: "additional damping to the impedance model")
+      # the impaired wearer (assumed): a stiffer arm (spasticity) with extra damping (the
+      # paper: "additional damping to the impedance model") that wants a smaller shoulder
+      # reach and cannot straighten the elbow fully (a flexion contracture of 7 deg): the
+      # elbow's range is shifted, not shrunk, so an individualized plan keeps it (F10)
       stiffness_nm_per_rad: [130.0, 130.0, 130.0]
       damping_nms_per_rad: [10.0, 10.0, 6.0]
       impaired: true
-      impaired_scale: [0.85, 0.8, 0.8]
-      impaired_offset: [0.05, 0.0, 0.0]
+      impaired_scale: [0.8, 0.75, 0.95]
+      impaired_offset: [0.05, 0.0, 0.12]
       impaired_damping_nms_per_rad: [3.0, 3.0, 2.0]
   grader:
     block: planners.vae.SafetyGrader
@@ -29,7 +31,7 @@ components:
       promp_file: data/promp_healthy.npz
       duration_s: 6.0
       start_s: 1.0
-      band_sigma: 2.0                  # the safe region: the ProMP mean +- 2 std
+      band_sigma: 3.0                  # the safe region: the ProMP mean +- 3 std
       # keep the tau_o term of Eq. (9), closed through the wearer (SafeMPCPlanner docstring)
       wearer_stiffness_nm_per_rad: 130.0
   friction:
