@@ -166,6 +166,8 @@ class ClarabelQP:
         self.settings = settings
         cones = [clarabel.ZeroConeT(data.n_eq), clarabel.NonnegativeConeT(data.n_in)]
         self.solver = clarabel.DefaultSolver(data.P, data.c, data.A, data.b, cones, settings)
+        #: iterations of the last solve (no polish: ``polishes`` stays 0)
+        self.iterations = self.polishes = 0
 
     def solve(self, x0: np.ndarray, g: np.ndarray, d_s: float, WY: np.ndarray,
               s_safe: float) -> tuple[str, np.ndarray | None]:
@@ -174,6 +176,7 @@ class ClarabelQP:
         d.update(x0, g, d_s, WY, s_safe)
         self.solver.update(A=d.A.data, b=d.b, q=d.c)
         sol = self.solver.solve()
+        self.iterations = int(sol.iterations)
         status = str(sol.status).rsplit(".", 1)[-1]
         if status not in OK_STATUSES:
             return status, None
@@ -188,7 +191,7 @@ class RiccatiQP:
     def __init__(self, data: QPData, kernel: ModuleType, tol: float, max_iter: int = 60):
         self.data, self.kernel, self.tol, self.max_iter = data, kernel, tol, max_iter
         self.z = np.zeros(data.n_var)
-        #: interior-point iterations and polish attempts of the last solve
+        #: interior-point iterations and polish factorizations of the last solve
         self.iterations = self.polishes = 0
 
     def solve(self, x0: np.ndarray, g: np.ndarray, d_s: float, WY: np.ndarray,

@@ -24,14 +24,21 @@ Three solvers of the same QP (``solver``):
 * ``"clarabel"``: :mod:`planners._mpc_qp` hands Clarabel the sparse data directly and overwrites
   only what changes per solve (no canonicalization).
 * ``"fast"`` (default): the same data solved by a structured interior-point method with a
-  Riccati recursion, compiled by numba (:mod:`planners._mpc_ipm`); "clarabel" when numba does
+  Riccati recursion, finished by an active-set polish that is kept only when it meets the QP's
+  KKT conditions, compiled by numba (:mod:`planners._mpc_ipm`); "clarabel" when numba does
   not import (logged once). The kernel compiles when the first "fast" SafeMPC of a process is
-  built (about 15 s with an empty numba cache, then loaded from ``planners/__pycache__`` in
+  built (about 30 s with an empty numba cache, then loaded from ``planners/__pycache__`` in
   under a second), never inside a solve.
 
-Tests hold all three together to 1e-6 in U at tight tolerances; ``benchmarks/bench_paper_b.py``
-prints the solve times. A solve that fails (infeasible, iteration limit, non-finite input)
-returns ``ok = False`` with the status; it never raises.
+Accuracy: R = 1e-2 against Q = 1e3 makes the cost flat along U, so a solver stopped on a gap
+of ``tol`` (relative to a cost of order 1e5) may leave U off by up to 0.1 rad/s^2 on an
+episode's solves (measured: the interior point alone at 1e-8; Clarabel at 1e-13 is 2e-4 off).
+The polished "fast" solution is the QP's exact solution to about 1e-11. Tests hold all three
+together to 1e-6 in U at tight tolerances on random problems, and "fast" at its default
+tolerance to an exact active-set KKT solve of QPs recorded in the closed-loop episode;
+``benchmarks/bench_paper_b.py`` prints the solve times and the closed-loop iteration counts.
+A solve that fails (infeasible, iteration limit, non-finite input) returns ``ok = False`` with
+the status; it never raises.
 
 Defaults (A, PAPER_B.md §4.4): dt 20 ms, N_p 25, Q = diag(10, 1e3 I, 10 I), R = 1e-2 I,
 rho = 1e3, a_max = 5 rad/s^2. Changed with a reason: ``v_max`` = 1.5 rad/s instead of 1 (the
@@ -135,6 +142,9 @@ class MPCResult:
     eps: np.ndarray | None = None
     solve_time_s: float = 0.0
     cost: float = float("nan")
+    #: solver iterations; "fast" also counts the factorizations of its polish
+    iterations: int = 0
+    polishes: int = 0
 
 
 class SafeMPC:
@@ -143,6 +153,10 @@ class SafeMPC:
     ``solve(x0, g, y_ref, d_s=0, s_safe=None)``: x0 = [s, q_d, v_d] (2n+1), g = ds/dq (n),
     y_ref = [q_ref; v_ref] at steps 1..N (2n, N). The cvxpy problem (:attr:`problem`) is built
     in the constructor when the solver is "cvxpy", on first use otherwise.
+
+    ``trace``: None, or a list to which every solve appends its inputs and what it took
+    (``x0, g, y_ref, d_s, s_safe, status, iterations, polishes, solve_time_s``), so that a
+    closed-loop run's solves can be counted and replayed (benchmarks/bench_paper_b.py).
     """
 
     def __init__(self, settings: MPCSettings | None = None, **overrides):
@@ -158,6 +172,7 @@ class SafeMPC:
         self._wy = self.w_state[1:, None]                     # Q_y (diagonal) for WY = Q_y Y
         self._problem: cp.Problem | None = None
         self._qp: dict[str, ClarabelQP | RiccatiQP] = {}
+        self.trace: list[dict] | None = None
         if st.solver == "cvxpy":
             self._build_cvxpy()
         else:
@@ -229,28 +244,34 @@ class SafeMPC:
             raise MPCError(f"SafeMPC.solve: expected x0 ({2 * n + 1},), g ({n},), y_ref "
                            f"({2 * n}, {N}); found {x0.shape}, {g.shape}, {y_ref.shape}")
         s_safe = self.settings.s_safe if s_safe is None else float(s_safe)
+        d_s = float(d_s)
         zero = np.zeros(n)
-        bad = [name for name, a in (("x0", x0), ("g", g), ("y_ref", y_ref),
-                                    ("d_s", np.asarray(d_s)), ("s_safe", np.asarray(s_safe)))
-               if not np.isfinite(a).all()]
-        if bad:
+        if not (np.isfinite(x0).all() and np.isfinite(g).all() and np.isfinite(y_ref).all()
+                and math.isfinite(d_s) and math.isfinite(s_safe)):
+            bad = [name for name, a in (("x0", x0), ("g", g), ("y_ref", y_ref), ("d_s", d_s),
+                                        ("s_safe", s_safe)) if not np.isfinite(a).all()]
             return MPCResult(False, f"non-finite input: {', '.join(bad)}", zero)
         WY = self._wy * y_ref
         t0 = time.perf_counter()
         name = solver or self.settings.solver
         if name == "cvxpy":
-            res = self._solve_cvxpy(x0, g, float(d_s), WY, s_safe)
+            res = self._solve_cvxpy(x0, g, d_s, WY, s_safe)
         else:
             qp = self._qp_solver(name)
-            status, z = qp.solve(x0, g, float(d_s), WY, s_safe)
+            status, z = qp.solve(x0, g, d_s, WY, s_safe)
             if z is None:
                 res = MPCResult(False, status, zero)
             else:
                 X, U, eps = qp.data.unpack(z, x0)
                 res = MPCResult(True, status, U[:, 0].copy(), U, X, eps)
+            res.iterations, res.polishes = qp.iterations, qp.polishes
         res.solve_time_s = time.perf_counter() - t0
         if res.ok:
             res.cost = self.cost(res.X, res.U, res.eps, y_ref)
+        if self.trace is not None:
+            self.trace.append(dict(x0=x0.copy(), g=g.copy(), y_ref=y_ref.copy(), d_s=d_s,
+                                   s_safe=s_safe, status=res.status, iterations=res.iterations,
+                                   polishes=res.polishes, solve_time_s=res.solve_time_s))
         return res
 
     def cost(self, X: np.ndarray, U: np.ndarray, eps: np.ndarray, y_ref: np.ndarray) -> float:
@@ -274,7 +295,7 @@ class SafeMPC:
             return MPCResult(False, prob.status, zero)
         X, U, eps = (v.value.copy() for v in self._vars)
         return MPCResult(True, OK_STATUSES[prob.status == cp.OPTIMAL_INACCURATE], U[:, 0].copy(),
-                         U, X, eps)
+                         U, X, eps, iterations=int(prob.solver_stats.num_iters or 0))
 
 
 def _warm_up(module) -> None:  # noqa: ANN001 - the kernel module
