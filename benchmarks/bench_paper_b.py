@@ -3,11 +3,11 @@
 * ``mpc_solve_ms_cvxpy`` / ``mpc_solve_ms_clarabel`` / ``mpc_solve_ms_fast``: median wall time
   of one MPC solve (Eq. (10)-(13), n = 3, N_p = 25, dt = 20 ms) through the cvxpy problem,
   through Clarabel on the same data with in-place updates, and through the fast path (the
-  Riccati interior-point kernel, numba), on the same sequence of parameter values: the ProMP
-  reference along the task, a score s in [0, 4], a gradient ds/dq ~ N(0, 2^2); the two
-  solutions' costs (Eq. (13)) must agree with cvxpy's to 1e-6 relative to the size of the
-  reference term y^T Q y at the default tolerance (1e-8), else the script stops. Solvers
-  alternate per repeat.
+  Riccati interior-point kernel with its KKT-checked polish, numba), on the same sequence of
+  parameter values: the ProMP reference along the task, a score s in [0, 4], a gradient
+  ds/dq ~ N(0, 2^2); the two solutions' costs (Eq. (13)) must agree with cvxpy's to 1e-6
+  relative to the size of the reference term y^T Q y at the default tolerance (1e-8), else
+  the script stops. Solvers alternate per repeat.
 * ``vae_score_grad_us``: median time of one ``VAEGrader.score_grad`` call (score of Eq. (8)
   and its gradient for Eq. (9)) with the default backend (numba when it imports), and
   ``vae_score_grad_us_numpy`` for the numpy reference.
@@ -21,12 +21,15 @@
 * ``paper_b_fig7_realtime_factor``: simulated over wall time of scenarios/paper_b/
   fig7_compensation.yaml (Exudyn plant FMU, 20 s, Table II's psi instead of psi0_from;
   target: at least 5x).
+* ``paper_b_fig11_realtime_factor`` (and ``..._cpu``), the episode's component times, and
+  the closed-loop MPC lines (``paper_b_episode_mpc_*``, ``mpc_replay_*``): see
+  benchmarks/bench_paper_b_episode.py (part ``episode``).
 
-The machine may be shared: the load average is printed. The lead adds the plant and scenario
-lines (``paper_b_fig11_realtime_factor``) as further functions called from :func:`main`.
+The machine may be shared: the load average is printed, and the real-time factors are also
+given against CPU time (``..._cpu``).
 
     python benchmarks/bench_paper_b.py [--solves 200] [--repeats 3] [--calls 20000]
-                                       [--parts mpc,vae,promp,control]
+                                       [--parts mpc,vae,promp,control,episode]
 """
 
 from __future__ import annotations
@@ -34,15 +37,19 @@ from __future__ import annotations
 import argparse
 import copy
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from planners.demos import healthy_demonstrations, resample, stack_phase
-from planners.mpc import SafeMPC
-from planners.promp import ProMP
-from planners.vae import VAEGrader
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # this checkout, not an install
+
+from planners.demos import healthy_demonstrations, resample, stack_phase  # noqa: E402
+from planners.mpc import SafeMPC  # noqa: E402
+from planners.promp import ProMP  # noqa: E402
+from planners.vae import VAEGrader  # noqa: E402
 
 T_S, N_P, DT_S = 6.0, 25, 0.02
 
@@ -76,6 +83,7 @@ def bench_mpc(promp: ProMP, solves: int, repeats: int) -> dict[str, float]:
         for name, mpc in mpcs.items():
             for case in cases:
                 times[name].append(mpc.solve(**case).solve_time_s)
+    tight = SafeMPC(solver="cvxpy", tol=1e-13)
     for case in cases[:: max(1, solves // 20)]:
         b = mpcs["cvxpy"].solve(**case)
         for name in ("fast", "clarabel"):
@@ -87,11 +95,12 @@ def bench_mpc(promp: ProMP, solves: int, repeats: int) -> dict[str, float]:
             size = 1.0 + abs(b.cost) + float(np.sum(mpcs[name].w_state[1:, None]
                                                     * case["y_ref"] ** 2))
             worst = max(worst, abs(a.cost - b.cost) / size)
-            du = max(du, float(np.abs(a.U - b.U).max()))
+        du = max(du, float(np.abs(mpcs["fast"].solve(**case).U - tight.solve(**case).U).max()))
     if worst > 1e-6:
         raise SystemExit(f"fast path and cvxpy reach costs {worst:.3g} apart (relative)")
     print(f"mpc: {solves} solves x {repeats} repeats; at tolerance 1e-8 the costs agree to "
-          f"{worst:.1e} (relative), U to {du:.1e} rad/s^2 (flat directions of the cost)")
+          f"{worst:.1e} (relative); fast vs cvxpy at tolerance 1e-13: U to {du:.1e} rad/s^2 "
+          f"(cvxpy's gap-based stop leaves U off along the flat directions of the cost)")
     return {f"mpc_solve_ms_{k}": 1e3 * float(np.median(v)) for k, v in times.items()}
 
 
@@ -184,8 +193,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--solves", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--calls", type=int, default=20000)
-    ap.add_argument("--parts", default="mpc,vae,promp,control",
-                    help="comma-separated subset of mpc, vae, promp, control")
+    ap.add_argument("--parts", default="mpc,vae,promp,control,episode",
+                    help="comma-separated subset of mpc, vae, promp, control, episode")
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
     print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())} "
@@ -201,9 +210,22 @@ def main(argv: list[str] | None = None) -> None:
     if "control" in parts:
         results.update(bench_control(min(args.calls, 3000)))
         results.update(bench_fig7())
+    if "episode" in parts:
+        from bench_paper_b_episode import bench_episode
+
+        results.update(bench_episode())
     for name, value in results.items():                 # the unit is in the name
-        unit = "x" if name.endswith("_factor") else "us" if "_us" in name else "ms"
-        print(f"BENCH {name} {value:.4g} {unit}")
+        print(f"BENCH {name} {value:.4g} {unit_of(name)}")
+
+
+def unit_of(name: str) -> str:
+    if "_factor" in name:
+        return "x"
+    if "iterations" in name:
+        return "iterations"
+    if name.endswith("_failures") or "_failures_" in name:
+        return "solves"
+    return "us" if "_us" in name else "ms"
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))            # this checkout, not an installed copy
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from cosim.api import plan_scenario  # noqa: E402
 from cosim.master import Master  # noqa: E402
@@ -150,10 +151,10 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--save-qps", type=Path, default=None)
     args = ap.parse_args(argv)
+    from bench_paper_b import unit_of
+
     for name, value in bench_episode(args.save_qps).items():
-        unit = ("x" if "_factor" in name else "ms" if "_ms" in name else
-                "iterations" if "iterations" in name else "solves")
-        print(f"BENCH {name} {value:.4g} {unit}")
+        print(f"BENCH {name} {value:.4g} {unit_of(name)}")
 
 
 if __name__ == "__main__":
