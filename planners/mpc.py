@@ -406,10 +406,15 @@ class SafeMPCPlanner(Block):
         self._offsets = p.dt_mpc_s * np.arange(1, p.horizon + 1)
         self._y_ref = np.zeros((2 * n, p.horizon))
         # the ProMP's mean and position std on a fine phase grid, for the band (interpolated
-        # per step: evaluating the basis every step costs about 0.5 ms)
+        # per step: evaluating the basis every step costs about 0.5 ms), with np.interp's
+        # slopes, so that _band_row gives np.interp's values bit for bit at a ninth of the cost
         self._band_z = np.linspace(0.0, 1.0, 2001)
         tr = self.promp.trajectory(self._band_z, p.duration_s)
         self._band = np.concatenate([tr["q"], tr["qd"], tr["q_std"]], axis=1).T.copy()
+        self._band_slope = ((self._band[:, 1:] - self._band[:, :-1])
+                            / (self._band_z[1:] - self._band_z[:-1]))
+        # before the start the reference is the start pose at rest, the same every step
+        self._at_rest = self._reference(np.array([p.start_s - 1.0]))
         self._k_h = (None if p.wearer_stiffness_nm_per_rad is None else
                      np.broadcast_to(np.asarray(p.wearer_stiffness_nm_per_rad, dtype=float),
                                      (n,)).copy())
@@ -436,6 +441,30 @@ class SafeMPCPlanner(Block):
             return z, e >= 0
         return np.clip(e / T, 0.0, 1.0), (e >= 0) & (e <= T)
 
+    def _phase_at(self, t: float) -> tuple[float, bool]:
+        """:meth:`_phase` at one time, in Python floats (the same values bit for bit: np.mod
+        and np.clip round as ``%``, ``>`` and ``<`` here)."""
+        T = self.p.duration_s
+        e = t - self.p.start_s
+        if self.p.repeat:
+            return (0.0 if e < 0 else (e % T) / T), e >= 0
+        z = e / T
+        z = z if z > 0.0 else 0.0
+        return (z if z < 1.0 else 1.0), 0 <= e <= T
+
+    def _band_row(self, z: float) -> np.ndarray:
+        """np.interp(z, _band_z, row) for every row of the band (numpy's own formula)."""
+        zs = self._band_z
+        last = zs.size - 1
+        j = min(int(z * last), last)
+        while j < last and zs[j + 1] <= z:
+            j += 1
+        while j > 0 and zs[j] > z:
+            j -= 1
+        if j == last or zs[j] == z:
+            return self._band[:, j].copy()
+        return self._band_slope[:, j] * (z - zs[j]) + self._band[:, j]
+
     def _reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         z, moving = self._phase(t)
         q, qd, qdd = self.promp.mean(z, self.p.duration_s)
@@ -447,9 +476,9 @@ class SafeMPCPlanner(Block):
     def step(self, t: float) -> None:
         p = self.p
         started = t >= p.start_s - 1e-12
-        self.phase.v[0] = self._phase(np.array([t]))[0][0]
+        self.phase.v[0] = self._phase_at(t)[0]
         if not p.mpc or not started:
-            q, qd, qdd = self._reference(np.array([t]))
+            q, qd, qdd = self._reference(np.array([t])) if started else self._at_rest
             self.x_q[:], self.x_v[:] = q[0], qd[0]
             self.q_d.v[:], self.qd_d.v[:], self.qdd_d.v[:] = q[0], qd[0], qdd[0]
             self.k = 0
@@ -473,9 +502,9 @@ class SafeMPCPlanner(Block):
         a large move, so without the band the plan runs to the range limits on a wearer whose
         score stays high. Where the band clips q_d, q_d' follows the reference there."""
         n = self.p.n
-        z, moving = self._phase(np.array([t]))
-        row = np.array([np.interp(z[0], self._band_z, b) for b in self._band])
-        q, qd, half = row[:n], row[n:2 * n] * moving[0], self.p.band_sigma * row[2 * n:]
+        z, moving = self._phase_at(t)
+        row = self._band_row(z)
+        q, qd, half = row[:n], row[n:2 * n] * moving, self.p.band_sigma * row[2 * n:]
         lo, hi = q - half, q + half
         out = (self.x_q < lo) | (self.x_q > hi)
         if out.any():
