@@ -133,7 +133,7 @@ def workspace(N, n, M):  # noqa: ANN001, ANN201
     return (np.empty(nv), np.empty(nv), np.empty(N), np.empty(M), np.empty((nx, nx)),
             np.empty((nx, nx)), np.empty((n, nx)), np.empty((N, n, nx)), np.empty((N, n, n)),
             np.empty((N, n, nx)), np.empty(nx), np.empty(nx), np.empty((N, n)), np.empty(nx),
-            np.empty(nx))
+            np.empty(nx), np.empty((N, n)), np.empty(M))
 
 
 @njit(cache=True)
@@ -142,7 +142,7 @@ def _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):  # noqa: ANN001
     factorization of the LQR problem they define, into ``work``. False: a pivot failed."""
     nx = 2 * n + 1
     iu0, ie0 = N * nx, N * nx + N * n
-    H, _, Hse, _, P, PA, Y, Hux, Luu, Kst, _, _, _, _, _ = work
+    H, _, Hse, _, P, PA, Y, Hux, Luu, Kst, _, _, _, _, _, Ldi, _ = work
     for v in range(H.size):
         H[v] = Hd[v]
     Hse[:] = 0.0
@@ -168,7 +168,7 @@ def _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):  # noqa: ANN001
                 PA[r, c] = P[r, c]
             for j in range(n):
                 PA[r, 1 + n + j] += dt * (g[j] * P[r, 0] + P[r, 1 + j])
-        L = Luu[i]
+        L, Li = Luu[i], Ldi[i]                       # Li: 1 / diag(L)
         for a in range(n):                     # H_ux = B^T P A, H_uu = R + B^T P B (lower)
             for c in range(nx):
                 Hux[i, a, c] = dt * PA[1 + n + a, c]
@@ -184,8 +184,9 @@ def _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):  # noqa: ANN001
                     if not acc > 0.0:
                         return False
                     L[a, a] = np.sqrt(acc)
+                    Li[a] = 1.0 / L[a, a]
                 else:
-                    L[a, b] = acc / L[b, b]
+                    L[a, b] = acc * Li[b]
             for b in range(a + 1, n):
                 L[a, b] = 0.0
         for c in range(nx):                 # Y = L^-1 H_ux, K = -L^-T Y = -H_uu^-1 H_ux
@@ -193,12 +194,12 @@ def _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):  # noqa: ANN001
                 acc = Hux[i, a, c]
                 for k in range(a):
                     acc -= L[a, k] * Y[k, c]
-                Y[a, c] = acc / L[a, a]
+                Y[a, c] = acc * Li[a]
             for a in range(n - 1, -1, -1):
                 acc = Y[a, c]
                 for k in range(a + 1, n):
                     acc += L[k, a] * Kst[i, k, c]
-                Kst[i, a, c] = -acc / L[a, a]
+                Kst[i, a, c] = -acc * Li[a]
         if i >= 1:                                  # P <- Q_i + A^T P A - Y^T Y
             for r in range(nx):
                 for c in range(r, nx):
@@ -219,23 +220,23 @@ def _solve(b, g, dt, N, n, work, dz):  # noqa: ANN001, ANN202
     minimizer of ``1/2 dz^T H dz - b^T dz`` on the homogeneous dynamics."""
     nx = 2 * n + 1
     iu0, ie0 = N * nx, N * nx + N * n
-    H, _, Hse, _, _, _, _, Hux, Luu, Kst, p, tmp, k, xp, xn = work
+    H, _, Hse, _, _, _, _, Hux, Luu, Kst, p, tmp, k, xp, xn, Ldi, _ = work
     for i in range(N):
         b[i * nx] -= Hse[i] * b[ie0 + i] / H[ie0 + i]
     for r in range(nx):
         p[r] = -b[(N - 1) * nx + r]
     for i in range(N - 1, -1, -1):
-        L = Luu[i]
+        L, Li = Luu[i], Ldi[i]
         for a in range(n):                                 # k = H_uu^-1 (b_u - B^T p)
             acc = b[iu0 + i * n + a] - dt * p[1 + n + a]
             for c in range(a):
                 acc -= L[a, c] * k[i, c]
-            k[i, a] = acc / L[a, a]
+            k[i, a] = acc * Li[a]
         for a in range(n - 1, -1, -1):
             acc = k[i, a]
             for c in range(a + 1, n):
                 acc -= L[c, a] * k[i, c]
-            k[i, a] = acc / L[a, a]
+            k[i, a] = acc * Li[a]
         if i >= 1:
             _at(p, g, dt, n, tmp)
             for r in range(nx):
@@ -262,17 +263,18 @@ def _solve(b, g, dt, N, n, work, dz):  # noqa: ANN001, ANN202
 def _newton(t, lam, rp, rc, grad, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, dz, dt_, dl,
             work, store):  # noqa: ANN001, ANN202
     """The Newton direction for complementarity residual ``rc`` into dz, dt_, dl. ``work``
-    holds the factorization (recomputed when ``store``). False: a pivot failed."""
-    b, D, w = work[1], work[3], work[3]
+    holds the factorization and 1 / t (recomputed when ``store``). False: a pivot failed."""
+    b, D, w, ti = work[1], work[3], work[3], work[16]
     M = pos1.size
     if store:
         for r in range(M):
-            D[r] = lam[r] / t[r]
+            ti[r] = 1.0 / t[r]
+            D[r] = lam[r] * ti[r]
         if not _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):
             return False
     # D is not needed after the factorization: its buffer takes w
     for r in range(M):
-        w[r] = -(lam[r] * rp[r] - rc[r]) / t[r]
+        w[r] = -(lam[r] * rp[r] - rc[r]) * ti[r]
     for v in range(dz.size):
         b[v] = -grad[v]
     _gtw(w, pos1, coef1, pos2, coef2, b)
@@ -280,7 +282,7 @@ def _newton(t, lam, rp, rc, grad, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, dz,
     _gz(dz, pos1, coef1, pos2, coef2, dt_)
     for r in range(M):
         dt_[r] = -rp[r] - dt_[r]
-        dl[r] = -(rc[r] + lam[r] * dt_[r]) / t[r]
+        dl[r] = -(rc[r] + lam[r] * dt_[r]) * ti[r]
     return True
 
 
