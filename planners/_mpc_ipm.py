@@ -22,23 +22,30 @@ Method
   cancels once the soft bound is active). What is left is an LQR problem: backward Riccati
   recursion (``P <- Q + A^T P A - Y^T Y`` with ``Y = L^-1 B^T P A``, ``L L^T = R + B^T P B``),
   forward pass. Predictor and corrector share the factorization.
-* Polish (:func:`_polish`): once the gap is below ``POLISH_GAP`` (relative), the rows with
-  ``lambda > t`` are taken as the active set and the equality-constrained QP on them is solved
-  by the method of multipliers on the same Riccati recursion (penalty ``1/delta``, ``delta =
-  POLISH_DELTA``; each round is one back/forward pass). It is accepted when the inactive rows
-  hold and the active ones are met to ``1e-10 (1 + max |h|)`` and no multiplier is below
-  ``-1e-9 (1 + max |f|)``: the KKT conditions of the QP, so the result is its solution to
-  rounding (the interior-point iterate alone is only as accurate as its gap: R = 1e-2 makes
-  the cost flat along U, and a gap of 1e-8 relative leaves U up to 0.1 rad/s^2 off on an
-  episode's solves). A rejected polish (an active set not yet identified) costs one
-  factorization; the interior-point iterations go on.
+* Polish (:func:`_polish`): once the gap is below ``POLISH_GAP`` relative to the cost, and
+  whenever the guessed active set (the rows with ``lambda > t``) has changed since the last
+  try, the equality-constrained QP on that set is solved by the method of multipliers on the
+  same Riccati recursion (penalty ``1/POLISH_DELTA``; ``POLISH_ROUNDS`` rounds, each one
+  back/forward pass on one factorization). The result is kept when the inactive rows hold
+  and the active ones are met to ``POLISH_PTOL (1 + max |h|)`` and no multiplier is below
+  ``-POLISH_DTOL``: these are the QP's KKT conditions (stationarity holds by construction),
+  so the result is its solution to rounding. Otherwise the violated rows join the set and the
+  negative multipliers leave it, up to ``POLISH_FIXES`` times (bounds active with multipliers
+  near 1e-5 are common in the episode), then the interior-point iterations go on.
+  Why: R = 1e-2 against Q = 1e3 makes the cost flat along U, so the interior-point iterate
+  stopped on its gap at tol 1e-8 (relative to a cost of order 1e5) was up to 0.09 rad/s^2 off
+  on an episode's solves; polished, 3e-10 (tests/planners/test_mpc_closed_loop.py). The
+  polish also ends the iterations earlier (measured on an episode: 7.5 iterations on
+  average instead of 9.9).
 * Step: 0.995 of the largest that keeps t and lambda positive.
-* Without an accepted polish the method stops as a plain interior-point method when the gap
-  ``t^T lambda <= tol max(1, |cost|)``, the inequality residual ``<= tol (1 + max |h|)`` and
-  the dual residual (u- and eps-gradient of the Lagrangian after the costates are eliminated
-  by the adjoint recursion) ``<= tol`` times the size of the cost gradient and multipliers.
+* Without an accepted polish the method stops as a plain interior-point method
+  ``POLISH_EXTRA`` iterations after the gap ``t^T lambda <= tol max(1, |cost|)``, the
+  inequality residual ``<= tol (1 + max |h|)`` and the dual residual (u- and eps-gradient of
+  the Lagrangian after the costates are eliminated by the adjoint recursion) ``<= tol``
+  times the size of the cost gradient and multipliers first held.
 
-Status: 1 solved (polished, or the interior-point test); 4 almost solved (an iterate met the
+Returns the status, the interior-point iterations and the polish's factorizations. Status:
+1 solved (polished, or the interior-point test); 4 almost solved (an iterate met the
 gap and residual tests with the dual residual only within 1e-6, then 5 more iterations, the
 iteration limit or a numerical failure followed: that iterate is returned); 2 iteration limit
 (what an infeasible problem gives); 3 numerical failure.
