@@ -134,12 +134,14 @@ def _gtw(w, pos1, coef1, pos2, coef2, out):  # noqa: ANN001, ANN202
 
 @njit(cache=True)
 def workspace(N, n, M):  # noqa: ANN001, ANN201
-    """The arrays :func:`_factor` and :func:`_solve` work in (N stages, n joints, M rows)."""
+    """The arrays :func:`_factor` and :func:`_solve` work in (N stages, n joints, M rows):
+    H, b, Hse, D (or w), P, PA, Y^T, H_ux, L, K^T (per stage), p, tmp, k, xp, xn, 1 / diag(L),
+    1 / t; Y and K are kept transposed so that the triangular solves run on contiguous rows."""
     nx = 2 * n + 1
     nv = N * (nx + n + 1)
     return (np.empty(nv), np.empty(nv), np.empty(N), np.empty(M), np.empty((nx, nx)),
-            np.empty((nx, nx)), np.empty((n, nx)), np.empty((N, n, nx)), np.empty((N, n, n)),
-            np.empty((N, n, nx)), np.empty(nx), np.empty(nx), np.empty((N, n)), np.empty(nx),
+            np.empty((nx, nx)), np.empty((nx, n)), np.empty((N, n, nx)), np.empty((N, n, n)),
+            np.empty((N, nx, n)), np.empty(nx), np.empty(nx), np.empty((N, n)), np.empty(nx),
             np.empty(nx), np.empty((N, n)), np.empty(M))
 
 
@@ -197,16 +199,13 @@ def _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):  # noqa: ANN001
             for b in range(a + 1, n):
                 L[a, b] = 0.0
         for c in range(nx):                 # Y = L^-1 H_ux, K = -L^-T Y = -H_uu^-1 H_ux
+            y, kc = Y[c], Kst[i, c]                # rows of Y^T and K^T: contiguous
             for a in range(n):
-                acc = Hux[i, a, c]
-                for k in range(a):
-                    acc -= L[a, k] * Y[k, c]
-                Y[a, c] = acc * Li[a]
-            for a in range(n - 1, -1, -1):
-                acc = Y[a, c]
-                for k in range(a + 1, n):
-                    acc += L[k, a] * Kst[i, k, c]
-                Kst[i, a, c] = -acc * Li[a]
+                y[a] = Hux[i, a, c]
+            _lsolve(L, Li, y)
+            for a in range(n):
+                kc[a] = -y[a]
+            _ltsolve(L, Li, kc)
         if i >= 1:                                  # P <- Q_i + A^T P A - Y^T Y
             for r in range(nx):
                 for c in range(r, nx):
@@ -214,11 +213,31 @@ def _factor(D, Hd, pos1, coef1, pos2, coef2, g, dt, N, n, work):  # noqa: ANN001
                     if r > n:
                         acc += dt * (g[r - 1 - n] * PA[0, c] + PA[r - n, c])
                     for a in range(n):
-                        acc -= Y[a, r] * Y[a, c]
+                        acc -= Y[r, a] * Y[c, a]
                     P[r, c] = acc
                     P[c, r] = acc
                 P[r, r] += H[(i - 1) * nx + r]
     return True
+
+
+@njit(cache=True)
+def _lsolve(L, Li, y):  # noqa: ANN001, ANN202
+    """y <- L^-1 y (L lower triangular, Li = 1 / diag(L))."""
+    for a in range(y.size):
+        acc = y[a]
+        for c in range(a):
+            acc -= L[a, c] * y[c]
+        y[a] = acc * Li[a]
+
+
+@njit(cache=True)
+def _ltsolve(L, Li, y):  # noqa: ANN001, ANN202
+    """y <- L^-T y."""
+    for a in range(y.size - 1, -1, -1):
+        acc = y[a]
+        for c in range(a + 1, y.size):
+            acc -= L[c, a] * y[c]
+        y[a] = acc * Li[a]
 
 
 @njit(cache=True)
@@ -233,17 +252,10 @@ def _solve(b, g, dt, N, n, work, dz):  # noqa: ANN001, ANN202
     for r in range(nx):
         p[r] = -b[(N - 1) * nx + r]
     for i in range(N - 1, -1, -1):
-        L, Li = Luu[i], Ldi[i]
         for a in range(n):                                 # k = H_uu^-1 (b_u - B^T p)
-            acc = b[iu0 + i * n + a] - dt * p[1 + n + a]
-            for c in range(a):
-                acc -= L[a, c] * k[i, c]
-            k[i, a] = acc * Li[a]
-        for a in range(n - 1, -1, -1):
-            acc = k[i, a]
-            for c in range(a + 1, n):
-                acc -= L[c, a] * k[i, c]
-            k[i, a] = acc * Li[a]
+            k[i, a] = b[iu0 + i * n + a] - dt * p[1 + n + a]
+        _lsolve(Luu[i], Ldi[i], k[i])
+        _ltsolve(Luu[i], Ldi[i], k[i])
         if i >= 1:
             _at(p, g, dt, n, tmp)
             for r in range(nx):
@@ -256,7 +268,7 @@ def _solve(b, g, dt, N, n, work, dz):  # noqa: ANN001, ANN202
         for a in range(n):
             acc = k[i, a]
             for c in range(nx):
-                acc += Kst[i, a, c] * xp[c]
+                acc += Kst[i, c, a] * xp[c]
             dz[iu0 + i * n + a] = acc
         _roll(xp, dz[iu0 + i * n:iu0 + (i + 1) * n], g, dt, 0.0, n, xn)
         for r in range(nx):
