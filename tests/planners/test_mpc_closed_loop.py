@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from planners.mpc import SafeMPC
 
@@ -120,3 +122,35 @@ def test_a_gap_based_stop_is_not_enough_on_these_qps(cases, exact):
     worst = max(float(np.abs(clarabel.solve(**c).U - d.unpack(z, c["x0"])[1]).max())
                 for c, z in zip(cases, exact))
     assert worst > 1e-5
+
+
+@pytest.fixture(scope="module")
+def solvers() -> dict[str, SafeMPC]:
+    return {"fast": SafeMPC(), "cvxpy": SafeMPC(solver="cvxpy", tol=1e-13)}
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 2**31 - 1), g_scale=st.sampled_from([0.5, 5.0, 50.0, 150.0]),
+       s0=st.floats(0.0, 12.0), s_safe=st.floats(0.5, 4.0))
+def test_fast_path_is_exact_on_random_problems_across_scales(solvers, seed, g_scale, s0, s_safe):
+    """Any score, gradient scale (the closed loop reaches |ds/dq| ~ 130) and bound: the
+    polished solution is the exact one, with the plan starting inside its bounds."""
+    rng = np.random.default_rng(seed)
+    mpc = solvers["fast"]
+    q0 = rng.uniform(mpc.q_min + 0.1, mpc.q_max - 0.1)
+    x0 = np.concatenate([[s0], q0, rng.uniform(-1.0, 1.0, 3)])
+    y_ref = np.vstack([q0[:, None] + rng.normal(0, 0.2, (3, 25)).cumsum(1) * 0.1,
+                       rng.normal(0, 0.5, (3, 25))])
+    case = dict(x0=x0, g=rng.normal(0, g_scale, 3), y_ref=y_ref, d_s=float(rng.normal(0, 0.02)),
+                s_safe=s_safe)
+    b = solvers["cvxpy"].solve(**case)
+    assert b.ok
+    d = SafeMPC(solver="clarabel")._qp_solver("clarabel").data
+    d.update(x0, case["g"], case["d_s"], mpc._wy * y_ref, s_safe)
+    z = exact_solution(d, np.concatenate([b.X[:, 1:].T.ravel(), b.U.T.ravel(), b.eps]))
+    res = mpc.solve(**case)
+    assert res.ok and res.status == "Solved" and res.polishes > 0
+    X, U, eps = d.unpack(z, x0)
+    np.testing.assert_allclose(res.U, U, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(res.eps, eps, rtol=0, atol=1e-8)
