@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .plan import Plan, build_plan, loop_summary
+from .graph import loop_summary
+from .plan import Plan, build_plan
 from .scenario import load_scenario
 
 if TYPE_CHECKING:

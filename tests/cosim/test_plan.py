@@ -206,7 +206,7 @@ def test_strongly_connected_matches_scipy():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from cosim.plan import strongly_connected
+    from cosim.graph import strongly_connected
 
     rng = np.random.default_rng(3)
     for trial in range(200):

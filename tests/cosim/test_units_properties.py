@@ -115,13 +115,13 @@ def test_undeclared_units_pass_and_durations_parse():
     assert units.seconds("4 ms") == pytest.approx(0.004, rel=1e-15)
     assert units.seconds("2 min") == 120.0 and units.seconds(60) == 60.0
     assert units.parse_quantity("7 furlongs") == "7 furlongs"  # not a quantity: unchanged
-    with pytest.raises(UnitError, match=r"cannot convert 'Hz' \(frequency\) to 's' \(time\) "
-                                        r"\(duration\)"):
+    with pytest.raises(UnitError, match=r"expected a duration such as '4 ms' or 0.004 "
+                                        r"\(duration\) \(units s, ms, us, min\), found '2 Hz'"):
         units.seconds("2 Hz", where="duration")
     with pytest.raises(UnitError, match=r"expected a duration such as '4 ms' or 0.004 "
-                                        r"\(duration\), found 'soon'"):
+                                        r"\(duration\) \(units s, ms, us, min\), found 'soon'"):
         units.seconds("soon", where="duration")
-    with pytest.raises(UnitError, match=r"or 0.004, found 'soon'"):
+    with pytest.raises(UnitError, match=r"or 0.004 \(units s, ms, us, min\), found 'soon'"):
         units.seconds("soon")
     # a bare number in text is a number
     assert units.parse_quantity("3.5") == 3.5 and units.parse_quantity("1e-3", "s") == 1e-3
