@@ -30,10 +30,14 @@ void qp_design(Qp *q, const QpSpec *s, Rng *r) {
         double nu = s->freq_drift_rate_hz * (0.5 + rng_uniform(r));
         double depth = min3(s->freq_drift_hz, f - lo, hi - f);
         q->fm_ph[k] = UTIL_TWO_PI * rng_uniform(r);
-        if (fm_on && depth > 0.0) {
+        if (fm_on && depth > 0.0 && nu > 1e-12 * depth) {
             q->fm_om[k] = UTIL_TWO_PI * nu;
             q->beta[k] = depth / nu; /* phase deviation: frequency deviation / rate */
             q->drift = 1;
+        } else if (fm_on && depth > 0.0) {
+            /* a drift period beyond 1e12 / depth s: over any run the modulation is its limit
+             * nu -> 0, a fixed frequency offset (beta = depth / nu would overflow: NaN) */
+            q->om[k] += UTIL_TWO_PI * depth * cos(q->fm_ph[k]);
         }
         total += q->w[k];
     }

@@ -82,16 +82,21 @@ def test_tremor_and_disturbance_stay_inside_their_amplitudes(
     assert np.all(np.abs(out[:, 2:]) <= dist_amplitude * (1 + 1e-12))
 
 
-@pytest.mark.xfail(strict=True, reason="qp.c: beta = depth / nu overflows to inf for a "
-                   "subnormal freq_drift_rate_hz, and the torque is NaN (reported to the lead; "
-                   "qp.c is not this branch's file)")
 def test_tremor_with_a_subnormal_drift_rate_is_finite(signal_fmu, open_fmu, run_fmu):
-    # found by the property test above before its rates were bounded below by 1e-9 Hz
+    """Found by the property test above before its rates were bounded below by 1e-9 Hz
+    (beta = depth / nu overflowed: NaN). A drift this slow is its limit, a fixed offset of
+    each line's frequency by at most the drift: the tremor stays in its band (and its second
+    harmonic's) and amplitude."""
     d = open_fmu(signal_fmu("tremor", "2.0"))
     d.setup({"seed": 0, "amplitude_nm": 0.1, "f_lo_hz": 1.0, "f_hi_hz": 3.0,
              "freq_drift_hz": 1.0, "freq_drift_rate_hz": 2.225073858507203e-309})
-    out = run_fmu(d, {}, ["tau[1]", "tau[2]"], 1e-3, 10)
-    assert np.all(np.isfinite(out))
+    out = run_fmu(d, {}, ["tau[1]", "tau[2]"], 1e-3, 8000)
+    assert np.all(np.isfinite(out)) and np.all(np.abs(out) <= 0.1 * (1 + 1e-12))
+    for x in out.T:
+        f = np.fft.rfftfreq(x.size, 1e-3)
+        p = np.abs(np.fft.rfft(x * np.hanning(x.size))) ** 2
+        assert 1.0 <= f[p.argmax()] <= 3.0                   # the lines, in their band
+        assert p[(f >= 0.9) & (f <= 6.2)].sum() > 0.99 * p.sum()   # with the 2nd harmonic
 
 
 @fixture_ok
