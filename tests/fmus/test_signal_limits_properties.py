@@ -6,7 +6,6 @@ dist_amplitude_nm at any time, the sensor's quantization error <= half a count."
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
