@@ -273,8 +273,10 @@ class Master:
                             period * h, i))
         # time per component is sampled on every TIME_EVERY-th tick and scaled by the share of
         # steps timed (timing every step costs ~0.3 us per component and tick); lists, since
-        # a numpy scalar += costs ~1 us
+        # a numpy scalar += costs ~1 us. The first step (tick 0: one-off costs such as
+        # compiling or a solver's first Jacobian) is kept apart and counted once, not scaled
         busy = [0] * len(entries)
+        first = [0] * len(entries)
         timed = [0] * len(entries)
         events = plan.events
         n_ev, ev_i = len(events), 0
@@ -317,7 +319,10 @@ class Master:
                         if gather:
                             _gather(read, src, u, scale, offset)
                         step(t, dt)
-                        busy[i] += perf() - t0
+                        if timed[i]:
+                            busy[i] += perf() - t0
+                        else:
+                            first[i] = perf() - t0
                         timed[i] += 1
                 if jacobi:
                     read[:] = S
@@ -365,7 +370,8 @@ class Master:
             if error is None:
                 error, kind = str(exc), type(exc).__name__
         steps = [-(-done // e[0]) for e in entries]  # ceil: steps each component made
-        busy_s = [b * 1e-9 * (s / c if c else 0.0) for b, s, c in zip(busy, steps, timed)]
+        busy_s = [(f + b * ((s - 1) / (c - 1) if c > 1 else 0.0)) * 1e-9
+                  for f, b, s, c in zip(first, busy, steps, timed)]
         signals = frame(rec.layout, sink.arrays()) if memory else None
         res = self._result(signals, done, error, kind, wall, busy_s)
         if reason is not None:

@@ -242,3 +242,25 @@ class FileReader(Block):
 
     def step(self, t: float) -> None:
         self.x.v[0] = self.value
+
+
+class SlowStart(Block):
+    """y = t; the first step sleeps 0.1 s (a one-off cost, like a compile)."""
+
+    period_s = 0.001
+
+    @classmethod
+    def ports(cls, p):
+        return [Output("y", 1, None)]
+
+    def setup(self) -> None:
+        self.y = self.outputs["y"]
+        self.started = False
+
+    def step(self, t: float) -> None:
+        if not self.started:
+            import time
+
+            time.sleep(0.1)
+            self.started = True
+        self.y.v[0] = t

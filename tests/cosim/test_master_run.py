@@ -128,6 +128,16 @@ def test_slow_block_is_held_and_time_is_integer(blocks_file):
     np.testing.assert_array_equal(df["c.t"].to_numpy()[1:], (k // 4) * 4 * 1e-3)
 
 
+def test_component_time_counts_a_slow_first_step_once(blocks_file):
+    """Time per component is sampled every 8th tick and scaled; a one-off cost of the first
+    step (0.1 s here) is counted once: the component's time lies within the run's wall time
+    (scaled with the samples, it read 0.1 s x 100 / 13 = 0.77 s)."""
+    res = exocosim.simulate(scenario({"s": {"block": f"{blocks_file}:SlowStart"}},
+                                     record=["s.y"], duration=0.1), progress=False)
+    busy = res.component_time_s["s"]
+    assert 0.1 <= busy <= res.wall_time_s
+
+
 def test_ticks_do_not_drift(blocks_file):
     n = 200_000
     df = exocosim.simulate(scenario({"c": {"block": f"{blocks_file}:Counter", "period": "1 ms"}},

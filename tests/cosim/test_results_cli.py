@@ -102,8 +102,7 @@ def test_run_folder_round_trip(tmp_path, test_fmus):
     assert rec["simulated_s"] == pytest.approx(0.2, rel=1e-12)
     assert 0 < rec["wall_time_s"] <= wall
     assert rec["real_time_factor"] == pytest.approx(0.2 / rec["wall_time_s"], rel=1e-9)
-    # (component_time_s is sampled every 8th tick and scaled: no bound against the wall time
-    # holds on a short run, whose first step's one-off cost is scaled by 8 too)
+    # (component_time_s: sampled, with the first step counted once; test_master_run.py)
     assert set(rec["component_time_s"]) == {"osc", "src", "g"}
     assert rec["versions"]["fmpy"] and len(rec["fmus"]["osc"]["sha256"]) == 64
     assert (run.folder / "scenario.resolved.yaml").exists()
