@@ -98,3 +98,8 @@ class ComponentError(ExocosimError, RuntimeError):
 
 class BuildError(ExocosimError, RuntimeError):
     """Building a built-in FMU failed (no compiler, compile error, packaging error)."""
+
+
+class BuildParameterError(BuildError, ValueError):
+    """The build parameters of a built-in FMU are wrong: an unknown or structural name, a
+    value its parameter class refuses, an FMU that takes none."""

@@ -21,13 +21,15 @@ package's modules, so editing a kernel rebuilds the FMU.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import logging
+from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from cosim.errors import BuildError
+from cosim.errors import BuildError, BuildParameterError
 from fmus import kernel_c, native_spec, registry, signal_build
 from fmus.kernel_c import Arg
 from fmus.kernel_c_types import c_float
@@ -46,13 +48,115 @@ def _table(module: str) -> ModuleType:
     return importlib.import_module(module)
 
 
-def _params(table: ModuleType, structural: dict[str, int]) -> Any:
-    """The build's PARAMS instance: the package's defaults with the structural values."""
+def _params_class(table: ModuleType) -> type:
     pkg = importlib.import_module(table.__name__.rsplit(".", 1)[0])
     t = read_table(Path(pkg.__file__).parent)
     module, cls = t["PARAMS"].split(":")
-    params_cls = getattr(importlib.import_module(f"{pkg.__name__}.{module}"), cls)
-    return params_cls.from_mapping(dict(structural), where=f"{table.FMU_NAME} build")
+    return getattr(importlib.import_module(f"{pkg.__name__}.{module}"), cls)
+
+
+def _params(table: ModuleType, structural: dict[str, int],
+            overrides: Mapping[str, Any] | None = None, where: str | None = None) -> Any:
+    """The build's PARAMS instance: the package's defaults with the structural values and the
+    build parameters ``overrides`` (PARAMS field names, as :func:`check_params` takes them)."""
+    where = where or f"{table.FMU_NAME} build parameters"
+    values = {**_check_names(table, dict(overrides or {}), structural, where), **structural}
+    try:
+        params = _params_class(table).from_mapping(values, where=where)
+        table.constants(params)            # the table's own checks (the SEA arm: J0 locked)
+    except ValueError as exc:
+        if isinstance(exc, BuildParameterError):
+            raise
+        raise BuildParameterError(f"{where}: {exc}") from exc
+    return params
+
+
+def _check_names(table: ModuleType, overrides: dict[str, Any], structural: Mapping[str, int],
+                 where: str) -> dict[str, Any]:
+    """``overrides`` if every name is a PARAMS field (``name[j]`` for a per-joint one) that is
+    not structural; else a BuildError naming the bad ones and the close names."""
+    import difflib
+
+    cls = _params_class(table)
+    known = {f.name for f in dataclasses.fields(cls)} | set(cls().as_dict())
+    problems = []
+    for key in sorted(overrides, key=str):
+        if not isinstance(key, str) or key not in known:
+            close = difflib.get_close_matches(str(key), sorted(known), 3)
+            hint = f" (did you mean {', '.join(close)}?)" if close else ""
+            problems.append(f"unknown parameter '{key}'{hint}; the parameters are the "
+                            f"{cls.__name__} fields")
+        elif key in structural:
+            problems.append(f"'{key}' is structural (it sizes the ports); give it as the "
+                            f"structural value ({key}=... of builtin_path, or the scenario's "
+                            "parameters), not as a build parameter")
+    if problems:
+        raise BuildParameterError(f"{where}: " + "; ".join(problems))
+    return overrides
+
+
+def _is_runtime(table: ModuleType, key: str) -> bool:
+    return key.split("[", 1)[0] in table.RUNTIME_PARAMETERS
+
+
+def check_params(module: str, overrides: Mapping[str, Any], where: str | None = None,
+                 **structural: int) -> dict[str, Any]:
+    """The build parameters ``overrides`` of the native table ``module``, checked (names, the
+    PARAMS class's own validation, the table's) and reduced to the values that differ from
+    the defaults, in :meth:`as_dict` spelling (``name[j]`` per joint) and sorted: the
+    registry's cache key. A field that is also an FMU parameter of the native FMU is accepted
+    as that parameter's start value (an instance can still set it)."""
+    table = _table(module)
+    params = _params(table, structural, overrides, where)
+    default = _params(table, structural).as_dict()
+    return {k: v for k, v in sorted(params.as_dict().items()) if v != default[k]}
+
+
+def build_note(table: ModuleType, params: Any, structural: dict[str, int]) -> str:
+    """The sentence of the modelDescription's description that says which arm the build is:
+    the build constants that differ from the PARAMS defaults, and the start values taken from
+    the build parameters."""
+    default = _params(table, structural).as_dict()
+    changed = {k: v for k, v in params.as_dict().items() if v != default[k]}
+    cls = type(params).__name__
+
+    def listing(keys: list[str]) -> str:
+        return ", ".join(f"{k} = {changed[k]!r} (default {default[k]!r})" for k in keys)
+
+    const = [k for k in changed if not _is_runtime(table, k)]
+    start = [k for k in changed if _is_runtime(table, k)]
+    text = (f"Build constants differing from the {cls} defaults: {listing(const)}."
+            if const else f"Build constants: the {cls} defaults.")
+    if start:
+        text += f" FMU parameter start values from the build parameters: {listing(start)}."
+    return text
+
+
+def read_params(path: Path | str) -> dict[str, Any]:
+    """A build-parameter file (YAML or JSON): a mapping of PARAMS field names to values.
+    Numbers YAML 1.1 reads as text (``1e-3``) are read as numbers."""
+    from cosim.errors import ScenarioError
+    from cosim.yaml_reader import read_file
+
+    try:
+        data, _ = read_file(Path(path))
+    except ScenarioError as exc:
+        raise BuildParameterError(str(exc).replace("scenario", "build-parameter")) from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise BuildParameterError(f"{path}: expected a mapping of parameter names to values, found "
+                         f"{type(data).__name__}")
+
+    def number(v: Any) -> Any:
+        if isinstance(v, list):
+            return [number(x) for x in v]
+        try:
+            return float(v) if isinstance(v, str) else v
+        except ValueError:
+            return v
+
+    return {k: number(v) for k, v in data.items()}
 
 
 def consts_header(fmu: str, constants: dict[str, Any]) -> str:
@@ -83,14 +187,16 @@ def kernels_unit(table: ModuleType, n: int) -> kernel_c.CUnit:
     return kernel_c.translate(table.C_PREFIX, entries, f"{table.FMU_NAME}_kernels.h")
 
 
-def c_build(module: str, **structural: int) -> signal_build.CBuild:
+def c_build(module: str, params: Mapping[str, Any] | None = None, **structural: int
+            ) -> signal_build.CBuild:
     """Everything the C build of the native table ``module`` needs, for these structural
-    values (none for the wrist; ``active_joints`` for the SEA arm)."""
+    values (none for the wrist; ``active_joints`` for the SEA arm) and build parameters
+    ``params`` (:func:`check_params`; None: the defaults)."""
     table = _table(module)
-    params = _params(table, structural)
-    constants = table.constants(params)
+    p = _params(table, structural, params)
+    constants = table.constants(p)
     n = int(constants["n"])
-    spec = native_spec.native_spec(table, params, n)
+    spec = native_spec.native_spec(table, p, n, build_note(table, p, structural))
     unit = kernels_unit(table, n)
     fmu = table.FMU_NAME
     generated = {f"{fmu}_kernels.c": unit.source, f"{fmu}_kernels.h": unit.header,
@@ -119,10 +225,12 @@ def compile_kernels(module: str, folder: Path | str, **structural: int) -> Path:
     return lib
 
 
-def build(module: str, out_path: Path | str, fmi_version: str = "2.0", **structural: int
-          ) -> None:
-    """Build the native FMU of ``module`` into ``out_path`` (the registry's build callback)."""
-    signal_build.build_c_fmu(c_build(module, **structural), out_path, fmi_version)
+def build(module: str, out_path: Path | str, fmi_version: str = "2.0",
+          params: Mapping[str, Any] | None = None, **structural: int) -> None:
+    """Build the native FMU of ``module`` into ``out_path`` (the registry's build callback),
+    with the build parameters ``params`` (PARAMS field names; None: the defaults). Not cached:
+    :func:`fmus.registry.builtin_path` (``params=...``) caches."""
+    signal_build.build_c_fmu(c_build(module, params, **structural), out_path, fmi_version)
 
 
 def sources(module: str) -> list[Path]:
@@ -141,14 +249,19 @@ def _entry(module: str) -> registry.BuiltinFMU:
     table = _table(module)
     t = read_table(Path(table.__file__).parent)
 
-    def build_it(out_path: Path, fmi_version: str = "2.0", **structural: int) -> None:
-        build(module, out_path, fmi_version, **structural)
+    def build_it(out_path: Path, fmi_version: str = "2.0",
+                 params: Mapping[str, Any] | None = None, **structural: int) -> None:
+        build(module, out_path, fmi_version, params, **structural)
+
+    def check(overrides: Mapping[str, Any], where: str | None = None, **structural: int
+              ) -> dict[str, Any]:
+        return check_params(module, overrides, where, **structural)
 
     return registry.BuiltinFMU(
         name=table.FMU_NAME, fmi_versions=tuple(signal_build.GLUE),
         sources=lambda: sources(module), build=build_it,
         description=table.DESCRIPTION.split(". ")[0] + " (C; no Python needed)",
-        structural=structural_values(t, {}))
+        structural=structural_values(t, {}), params=check)
 
 
 for _module in TABLES:

@@ -4,9 +4,10 @@ ports, units or parameter names.
 
 * inputs, outputs and the initial-state parameters: the package's fmu_table.py (INPUTS,
   OUTPUTS, STATE_PARAMETERS), read as data (:func:`fmus.plant_table.read_table`);
-* parameters: the ``RUNTIME_PARAMETERS`` of the package's native.py, with the default values
-  and units of its PARAMS class (plant.<name>.params); a per-joint tuple field becomes a
-  vector ``name[1]..name[k]``;
+* parameters: the ``RUNTIME_PARAMETERS`` of the package's native.py, with the values of the
+  build's PARAMS instance as start values (the defaults unless the build has parameters) and
+  the units of its class (plant.<name>.params); a per-joint tuple field becomes a vector
+  ``name[1]..name[k]``;
 * solver settings: native.py's ``SETTINGS``; ranges: its ``LIMITS``.
 
 The spec then generates both the C header (``<fmu>_vars.h``) and modelDescription.xml, as for
@@ -60,9 +61,10 @@ def _parameter(table: ModuleType, params: Any, name: str) -> Var:
                **_limits(table, name))
 
 
-def native_spec(table: ModuleType, params: Any, n: int) -> FMUSpec:
+def native_spec(table: ModuleType, params: Any, n: int, note: str = "") -> FMUSpec:
     """The FMUSpec of the native FMU described by ``table`` (a plant package's native.py)
-    for the build's PARAMS instance ``params`` and channel count ``n``."""
+    for the build's PARAMS instance ``params`` and channel count ``n``; ``note`` ends the
+    description (which build constants the build has, fmus/native_build.py)."""
     from pathlib import Path
 
     t = read_table(Path(table.__file__).parent)
@@ -85,6 +87,7 @@ def native_spec(table: ModuleType, params: Any, n: int) -> FMUSpec:
     dup = sorted({x for x in names if names.count(x) > 1})
     if dup:
         raise BuildError(f"{table.__name__}: variable name(s) {', '.join(dup)} declared twice")
-    return FMUSpec(name=table.FMU_NAME, c_file=table.C_MODEL, description=table.DESCRIPTION,
+    return FMUSpec(name=table.FMU_NAME, c_file=table.C_MODEL,
+                   description=f"{table.DESCRIPTION} {note}".strip(),
                    variables=tuple(variables), variable_step=True, default_step_s=1e-3,
                    default_stop_s=10.0)

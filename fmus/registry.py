@@ -18,11 +18,12 @@ import importlib
 import logging
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-from cosim.errors import BuildError
+from cosim.errors import BuildError, BuildParameterError
 
 log = logging.getLogger(__name__)
 
@@ -46,6 +47,10 @@ class BuiltinFMU:
     #: structural parameters fixed at build time, with defaults, e.g. {"n": 2} channels.
     #: A scenario sets them like other parameters; each value set gets its own build.
     structural: dict[str, int] = field(default_factory=dict)
+    #: params(overrides, where, **structural) checks build parameters (fields of the plant's
+    #: parameter class baked into the build) and returns those that differ from the defaults;
+    #: None: the FMU takes no build parameters
+    params: Callable[..., dict[str, Any]] | None = None
 
 
 _REGISTRY: dict[str, BuiltinFMU] = {}
@@ -93,21 +98,43 @@ def get(name: str) -> BuiltinFMU:
         raise KeyError(name) from None
 
 
-def source_hash(fmu: BuiltinFMU, fmi_version: str, structural: dict[str, int]) -> str:
+def source_hash(fmu: BuiltinFMU, fmi_version: str, structural: dict[str, int],
+                params: Mapping[str, Any] | None = None) -> str:
     h = hashlib.sha256(fmi_version.encode())
     h.update(repr(sorted(structural.items())).encode())
+    if params:
+        h.update(repr(sorted(params.items())).encode())
     for p in sorted(Path(s) for s in fmu.sources()):
         h.update(p.name.encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:12]
 
 
+def build_params(name: str, params: Mapping[str, Any] | None, where: str | None = None,
+                 **structural: int) -> dict[str, Any]:
+    """The build parameters ``params`` of the built-in FMU ``name``, checked by its builder
+    and reduced to those that differ from the defaults ({} for none, or for all defaults)."""
+    fmu = get(name)
+    if not params:
+        return {}
+    if fmu.params is None:
+        takers = sorted(n for n in names() if get(n).params is not None)
+        raise BuildParameterError(
+            f"built-in FMU '{name}' takes no build parameters (its parameters, if any, are FMU "
+            f"parameters: set them in the scenario); the FMUs that do: {', '.join(takers)}")
+    return fmu.params(params, where or f"{name} build parameters",
+                      **{**fmu.structural, **structural})
+
+
 def builtin_path(name: str, fmi_version: str = "2.0", *, rebuild: bool = False,
+                 params: Mapping[str, Any] | None = None, where: str | None = None,
                  **structural: int) -> Path:
     """Path of the built FMU ``name`` for ``fmi_version``, building it if missing or stale.
 
     ``structural`` overrides the FMU's structural parameters (such as ``n`` channels); each
-    distinct set of values is a separate file in the build folder.
+    distinct set of values is a separate file in the build folder. ``params`` are build
+    parameters (a native plant's geometry and inertia, :func:`build_params`; ``where`` names
+    their origin in messages); each distinct set is a separate file too, tagged ``-p<hash>``.
     """
     fmu = get(name)
     if fmi_version not in fmu.fmi_versions:
@@ -118,9 +145,12 @@ def builtin_path(name: str, fmi_version: str = "2.0", *, rebuild: bool = False,
         raise BuildError(f"built-in FMU '{name}' has no structural parameter "
                          f"{', '.join(sorted(unknown))}; it has {sorted(fmu.structural) or 'none'}")
     values = {**fmu.structural, **{k: int(v) for k, v in structural.items()}}
-    digest = source_hash(fmu, fmi_version, values)
+    overrides = build_params(name, params, where, **values)
+    digest = source_hash(fmu, fmi_version, values, overrides)
     tag = fmi_version.replace(".", "")
     variant = "".join(f"-{k}{v}" for k, v in sorted(values.items()))
+    if overrides:
+        variant += "-p" + hashlib.sha256(repr(sorted(overrides.items())).encode()).hexdigest()[:8]
     out = BUILD_DIR / f"{name}{variant}-fmi{tag}-{digest}.fmu"
     if out.exists() and not rebuild:
         return out
@@ -131,7 +161,7 @@ def builtin_path(name: str, fmi_version: str = "2.0", *, rebuild: bool = False,
     # clean_stale(): another process may still be running one of them.
     tmp = out.with_name(f"{out.name}.{os.getpid()}.part")
     try:
-        fmu.build(tmp, fmi_version, **values)
+        fmu.build(tmp, fmi_version, **({"params": overrides} if overrides else {}), **values)
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)

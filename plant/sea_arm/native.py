@@ -13,8 +13,10 @@ Parameters: every per-joint field of :class:`~plant.sea_arm.params.SeaArmParams`
 stiffness and damping, rotor inertia, torque limit, Table II friction, stops; ``name[j]`` for
 joint Jj, as in ``sea_arm_plant``), the stops' stiffness and damping, the friction's sign
 velocity and gravity are FMU parameters. The chain's geometry and inertia are constants of
-the build (the SeaArmParams defaults for the build's active joints, J0 locked as in paper B),
-because :func:`plant.sea_arm.chain.build_chain` merges the locked links in Python.
+the build (the build's SeaArmParams for its active joints, J0 locked as in paper B: the
+defaults, or a lab's own arm given as build parameters, fmus/native_build.py), because
+:func:`plant.sea_arm.chain.build_chain` merges the locked links in Python. The
+modelDescription's description lists the build constants that differ from the defaults.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ DESCRIPTION = (
     "stops; C99 generated from the same numba kernels as exocosim's Python reduced model, "
     "integrated by a two-stage L-stable SDIRK method (order 2, Newton on each stage) at "
     "sub-steps of at most max_step_s. Needs no Python on the importing side. The chain's "
-    "geometry and inertia are constants of this build (SeaArmParams defaults).")
+    "geometry and inertia are constants of this build.")
 SCALAR_PARAMETERS = ("stop_stiffness_nm_per_rad", "stop_damping_nms_per_rad",
                      "friction_sign_velocity_rad_s", "gravity_mps2")
 #: SeaArmParams fields that are FMU parameters (the per-joint ones as name[1]..name[5])

@@ -12,9 +12,10 @@ most ``max_step_s`` (fmus/c/wrist_native.c says why).
 Parameters: the physical parameters that enter the equations directly (gravity, passive
 stiffness and damping, range of motion and its stops, the torque limit) are FMU parameters
 under their :class:`~plant.wrist.params.WristParams` names. The mechanism's geometry and
-inertia are constants of the build (the :class:`WristParams` defaults), because they enter
-through the loop closure and the link inertias that the build computes in Python: a lab that
-changes them builds again (:func:`constants` takes any WristParams).
+inertia are constants of the build (the :class:`WristParams` defaults, or a lab's own values
+given as build parameters, fmus/native_build.py), because they enter through the loop
+closure and the link inertias that the build computes in Python. The modelDescription's
+description lists the build constants that differ from the defaults.
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ DESCRIPTION = (
     "the crank-coupler loops closed exactly, soft range-of-motion stops), in C99 generated "
     "from the same numba kernels as exocosim's Python reduced model, integrated by classical "
     "RK4 at sub-steps of at most max_step_s. Needs no Python on the importing side. "
-    "Geometry and inertia are constants of this build (WristParams defaults); "
-    "constraint_error is 0 (the loops close by construction).")
+    "constraint_error is 0 (the loops close by construction). Geometry and inertia are "
+    "constants of this build.")
 #: WristParams fields that are FMU parameters of the native FMU
 RUNTIME_PARAMETERS = (
     "gravity_x_mps2", "gravity_y_mps2", "gravity_z_mps2",
