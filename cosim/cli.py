@@ -84,6 +84,14 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--clean", action="store_true",
                    help="also remove builds of sources that have changed since")
     b.add_argument("names", nargs="*", help="only these FMUs (default: all)")
+    b.add_argument("--params", type=Path, default=None, metavar="FILE",
+                   help="build parameters of one native plant FMU (YAML or JSON mapping of "
+                   "its WristParams / SeaArmParams field names to values): your own geometry "
+                   "and inertia baked into the build")
+    b.add_argument("--out", type=Path, default=None, metavar="FILE",
+                   help="also write the one FMU built to FILE")
+    b.add_argument("--fmi-version", choices=("2.0", "3.0"), default=None,
+                   help="only this FMI version (with --out: default 2.0)")
     return p
 
 
@@ -303,17 +311,33 @@ def _has_tabulate() -> bool:
 
 
 def _build_fmus(args: argparse.Namespace) -> int:
+    import shutil
+
     from fmus import registry
 
     unknown = [n for n in args.names if n not in registry.names()]
     if unknown:
         raise ExocosimError(f"no built-in FMU '{unknown[0]}'; built-ins: "
                             f"{', '.join(registry.names())}")
-    paths = ([registry.builtin_path(n, v, rebuild=args.rebuild) for n in args.names
-              for v in registry.get(n).fmi_versions] if args.names
-             else registry.build_all(rebuild=args.rebuild))
+    if (args.params or args.out) and len(args.names) != 1:
+        raise ExocosimError("--params and --out build one FMU: name exactly one, e.g. "
+                            "exocosim build-fmus sea_arm_plant_native --params my_arm.yaml")
+    params = None
+    if args.params:
+        from fmus.native_build import read_params
+
+        params = read_params(args.params)
+    version = args.fmi_version or ("2.0" if args.out else None)
+    names = args.names or registry.names()
+    paths = [registry.builtin_path(n, v, rebuild=args.rebuild, params=params,
+                                   where=str(args.params) if args.params else None)
+             for n in names for v in registry.get(n).fmi_versions if version in (None, v)]
     for path in paths:
         print(path)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(paths[0], args.out)
+        print(f"wrote {args.out}")
     if args.clean:
         for path in registry.clean_stale():
             print(f"removed stale {path}")

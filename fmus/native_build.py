@@ -141,7 +141,8 @@ def read_params(path: Path | str) -> dict[str, Any]:
     try:
         data, _ = read_file(Path(path))
     except ScenarioError as exc:
-        raise BuildParameterError(str(exc).replace("scenario", "build-parameter")) from None
+        text = str(exc).replace("in scenario", "in the build-parameter file")
+        raise BuildParameterError(text.replace("scenario file", "file")) from None
     if data is None:
         return {}
     if not isinstance(data, dict):
