@@ -324,9 +324,9 @@ def _build_fmus(args: argparse.Namespace) -> int:
                             "exocosim build-fmus sea_arm_plant_native --params my_arm.yaml")
     params = None
     if args.params:
-        from fmus.native_build import read_params
+        from .yaml_reader import read_parameter_file
 
-        params = read_params(args.params)
+        params = read_parameter_file(args.params)
     version = args.fmi_version or ("2.0" if args.out else None)
     names = args.names or registry.names()
     paths = [registry.builtin_path(n, v, rebuild=args.rebuild, params=params,

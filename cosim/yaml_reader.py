@@ -26,7 +26,7 @@ from typing import Any
 
 import yaml
 
-from .errors import Problem, ScenarioError
+from .errors import BuildParameterError, Problem, ScenarioError
 from .units import format_bytes
 
 #: refuse files larger than this (bytes), unless EXOCOSIM_MAX_SCENARIO_MB says otherwise
@@ -190,3 +190,29 @@ class _Builder:
 
 
 _BAD = object()
+
+
+def read_parameter_file(path: Path | str) -> dict[str, Any]:
+    """A build-parameter file (YAML or JSON, `exocosim build-fmus --params`): a mapping of a
+    native plant's PARAMS field names to values.
+    Numbers YAML 1.1 reads as text (``1e-3``) are read as numbers."""
+    try:
+        data, _ = read_file(Path(path))
+    except ScenarioError as exc:
+        text = str(exc).replace("in scenario", "in the build-parameter file")
+        raise BuildParameterError(text.replace("scenario file", "file")) from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise BuildParameterError(f"{path}: expected a mapping of parameter names to values, "
+                                  f"found {type(data).__name__}")
+
+    def number(v: Any) -> Any:
+        if isinstance(v, list):
+            return [number(x) for x in v]
+        try:
+            return float(v) if isinstance(v, str) else v
+        except ValueError:
+            return v
+
+    return {k: number(v) for k, v in data.items()}

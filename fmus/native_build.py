@@ -132,34 +132,6 @@ def build_note(table: ModuleType, params: Any, structural: dict[str, int]) -> st
     return text
 
 
-def read_params(path: Path | str) -> dict[str, Any]:
-    """A build-parameter file (YAML or JSON): a mapping of PARAMS field names to values.
-    Numbers YAML 1.1 reads as text (``1e-3``) are read as numbers."""
-    from cosim.errors import ScenarioError
-    from cosim.yaml_reader import read_file
-
-    try:
-        data, _ = read_file(Path(path))
-    except ScenarioError as exc:
-        text = str(exc).replace("in scenario", "in the build-parameter file")
-        raise BuildParameterError(text.replace("scenario file", "file")) from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise BuildParameterError(f"{path}: expected a mapping of parameter names to values, found "
-                         f"{type(data).__name__}")
-
-    def number(v: Any) -> Any:
-        if isinstance(v, list):
-            return [number(x) for x in v]
-        try:
-            return float(v) if isinstance(v, str) else v
-        except ValueError:
-            return v
-
-    return {k: number(v) for k, v in data.items()}
-
-
 def consts_header(fmu: str, constants: dict[str, Any]) -> str:
     """``<fmu>_consts.h``: the build's constant arrays and the kernels' index names."""
     guard = f"EXOCOSIM_{fmu.upper()}_CONSTS_H"

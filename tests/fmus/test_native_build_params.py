@@ -14,7 +14,8 @@ import pytest
 
 from cosim.cli import main
 from cosim.errors import BuildParameterError
-from fmus import native_build, registry
+from cosim.yaml_reader import read_parameter_file
+from fmus import registry
 from plant.sea_arm.native import NativeSeaArm
 from plant.sea_arm.params import SeaArmParams
 from plant.wrist.native import NativeWrist
@@ -164,5 +165,4 @@ def test_build_fmus_params_and_out_on_the_command_line(fresh_registry, tmp_path,
 
 def test_read_params_reads_numbers_yaml_leaves_as_text(tmp_path: Path):
     (tmp_path / "p.yaml").write_text("hand_mass_kg: 5e-1\nname_like: abc\n")
-    assert native_build.read_params(tmp_path / "p.yaml") == {"hand_mass_kg": 0.5,
-                                                             "name_like": "abc"}
+    assert read_parameter_file(tmp_path / "p.yaml") == {"hand_mass_kg": 0.5, "name_like": "abc"}
