@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import re
 
-_ELEM = re.compile(r"^(.*)\[([\d,]+)\]$")
+#: a vector element's name, ``base[i]`` or ``base[i,j]``
+ELEMENT = re.compile(r"^(.*)\[([\d,]+)\]$")
 
 
 def loop_summary(loop: list[str]) -> str:
@@ -12,7 +13,7 @@ def loop_summary(loop: list[str]) -> str:
     groups: dict[str, dict[str, None]] = {}
     for item in loop:
         comp, _, var = item.partition(".")
-        m = _ELEM.match(var)
+        m = ELEMENT.match(var)
         groups.setdefault(comp, {})[m.group(1) if m else var] = None
     return " <-> ".join(f"{c}.{{{','.join(v)}}}" for c, v in groups.items())
 

@@ -25,7 +25,6 @@ Timing rules (also in the README, "One clock"):
 from __future__ import annotations
 
 import difflib
-import re
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,10 +38,10 @@ from .block import OldStyleBlockError
 from .blocks import BlockDescription, describe_block, resolve_block_class
 from .errors import ExocosimError, Problem, ScenarioError
 from .fmu_info import FMUInfo, Variable
+from .graph import ELEMENT as _ELEM
 from .graph import loop_summary, strongly_connected
 from .scenario import Located, Scenario, pydantic_errors
 
-_ELEM = re.compile(r"^(.*)\[([\d,]+)\]$")
 #: relative tolerance when checking that a period or event time lies on the tick grid
 GRID_TOL = 1e-9
 #: an event value that was refused (a problem is recorded)

@@ -179,8 +179,3 @@ def clean_stale() -> list[Path]:
             path.unlink()
             removed.append(path)
     return removed
-
-
-def build_all(*, rebuild: bool = False) -> list[Path]:
-    """Build every registered FMU for every FMI version it supports; returns the paths."""
-    return [builtin_path(n, v, rebuild=rebuild) for n in names() for v in get(n).fmi_versions]
